@@ -43,8 +43,9 @@ double Percentile(std::vector<double> v, double q) {
 // deadline_s: 1 s measures what a solve costs; the default 20 ms shows the real-time
 // behaviour (solves cut short count as fallbacks).
 void BM_ClosedLoop(benchmark::State& state, MpcBackend backend, HessianMode hessian,
-                   double deadline_s) {
+                   double deadline_s, int ipopt_max_iterations = MpcSolverOptions{}.max_iterations) {
   MpcControllerOptions o;
+  o.solver.max_iterations = ipopt_max_iterations;
   o.problem.horizon = static_cast<int>(state.range(0));
   o.solver.backend = backend;
   o.solver.hessian = hessian;
@@ -91,6 +92,10 @@ void BM_ClosedLoop(benchmark::State& state, MpcBackend backend, HessianMode hess
 
 BENCHMARK_CAPTURE(BM_ClosedLoop, ipopt_gn, MpcBackend::kIpopt, HessianMode::kGaussNewton, 1.0)
     ->Arg(10)->Arg(20)->Arg(40)->Unit(benchmark::kMillisecond)->Iterations(2);
+// Ipopt run to convergence (the cap the default of 5 replaced): what the transient costs.
+BENCHMARK_CAPTURE(BM_ClosedLoop, ipopt_gn_uncapped, MpcBackend::kIpopt,
+                  HessianMode::kGaussNewton, 1.0, 50)
+    ->Arg(20)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK_CAPTURE(BM_ClosedLoop, ipopt_exact, MpcBackend::kIpopt, HessianMode::kExact, 1.0)
     ->Arg(10)->Arg(20)->Arg(40)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK_CAPTURE(BM_ClosedLoop, ceres, MpcBackend::kCeres, HessianMode::kGaussNewton, 1.0)

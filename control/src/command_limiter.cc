@@ -93,7 +93,7 @@ Command SafeController::Compute(const Observation& obs) {
     diagnostics_ = inner_->diagnostics();
     last_seen_e_u_px_ = obs.u_px - camera_.cx_px;
   } else {
-    wanted = LostTargetCommand();
+    wanted = LostTargetCommand(obs);
     diagnostics_ = Diagnostics{};
     diagnostics_.target_lost = true;
   }
@@ -109,12 +109,24 @@ Command SafeController::Compute(const Observation& obs) {
   return out;
 }
 
-Command SafeController::LostTargetCommand() const {
+Command SafeController::LostTargetCommand(const Observation& obs) const {
   Command cmd;  // base and tilt stop
-  if (limits_.lost_policy == LostTargetPolicy::kSweep && last_seen_e_u_px_ != 0.0) {
-    // Person last seen right of centre (e_u > 0) lies clockwise: pan with negative rate.
-    cmd.omega_alpha_radps =
-        last_seen_e_u_px_ > 0.0 ? -limits_.lost_sweep_rate_radps : limits_.lost_sweep_rate_radps;
+  if (limits_.lost_policy != LostTargetPolicy::kSweep || last_seen_e_u_px_ == 0.0) return cmd;
+  // Person last seen right of centre (e_u > 0) lies clockwise: search with negative rates.
+  const double rate =
+      last_seen_e_u_px_ > 0.0 ? -limits_.lost_sweep_rate_radps : limits_.lost_sweep_rate_radps;
+  const double limit = rate > 0.0 ? limits_.pan_max_rad : limits_.pan_min_rad;
+  // Within a few control periods of the pan limit the pan cannot search further: the base
+  // turns the same way instead (pan and base yaw add up in the image), so a person who walked
+  // past the pan range is still found.
+  const bool at_pan_limit = std::isfinite(obs.alpha_rad) &&
+                            std::abs(limit - obs.alpha_rad) <=
+                                kSweepHandoverPeriods * limits_.lost_sweep_rate_radps *
+                                    limits_.control_period_s;
+  if (at_pan_limit) {
+    cmd.omega_r_radps = rate;
+  } else {
+    cmd.omega_alpha_radps = rate;
   }
   return cmd;
 }

@@ -18,6 +18,7 @@
 
 #include "pantilt/control/mpc/ceres_costs.h"
 #include "pantilt/control/mpc/mpc_solver.h"
+#include "pantilt/control/mpc/multiple_shooting.h"
 
 namespace pantilt::control::mpc {
 namespace {
@@ -323,9 +324,8 @@ class CeresSolver final : public MpcSolver {
   void StartPoint() {
     const int n = p_.horizon;
     if (options_.warm_start && have_solution_) {
-      for (int k = 0; k + 1 < n; ++k) {
-        std::copy(Block(k + 1), Block(k + 1) + kNu, Block(k));
-      }
+      ShiftBlocks(params_.data(), params_.data(), 0, kNu, n,
+                  data_.input.since_previous_s / p_.dt_s);
     } else {
       for (int k = 0; k < n; ++k) Eigen::Map<InputVec>(Block(k)) = data_.input.last_u;
     }

@@ -99,7 +99,10 @@ Command MpcController::Compute(const Observation& obs) {
     in.x0 = StateFromObservation(options_.problem.model, obs);
     in.last_u = last_u_;
     in.image_drift_pxps = drift_pxps_;
+    in.since_previous_s = have_solved_ ? obs.t_s - last_solve_t_s_ : 0.0;
     const MpcSolution sol = solver_->Solve(in);
+    have_solved_ = true;
+    last_solve_t_s_ = obs.t_s;
     ++stats_.solves;
     stats_.status = sol.status;
     stats_.iterations = sol.iterations;
@@ -170,6 +173,7 @@ void MpcController::Reset() {
   last_u_.setZero();
   plan_ = MpcSolution{};
   have_plan_ = false;
+  have_solved_ = false;
   stats_ = MpcStats{};
   diagnostics_ = Diagnostics{};
 }
@@ -184,6 +188,7 @@ bool MpcController::SetHeightConstraint(const models::HeightConstraint& height) 
   solver_ = MakeMpcSolver(options_.problem, options_.solver);
   reference_.SetHeightConstraint(height);
   have_plan_ = false;
+  have_solved_ = false;
   return true;
 }
 

@@ -45,15 +45,16 @@ class MpcTnlp final : public Ipopt::TNLP {
     iterations_ = 0;
     warm_ = warm && have_solution_;
     if (warm_) {
+      const double stages = input.since_previous_s / nlp_.problem().dt_s;
       std::vector<double> tmp(x_.size());
-      nlp_.ShiftVariables(x_.data(), tmp.data());
+      nlp_.ShiftVariables(x_.data(), tmp.data(), stages);
       x_ = tmp;
-      nlp_.ShiftVariables(z_l_.data(), tmp.data());
+      nlp_.ShiftVariables(z_l_.data(), tmp.data(), stages);
       z_l_ = tmp;
-      nlp_.ShiftVariables(z_u_.data(), tmp.data());
+      nlp_.ShiftVariables(z_u_.data(), tmp.data(), stages);
       z_u_ = tmp;
       std::vector<double> lt(lambda_.size());
-      nlp_.ShiftConstraintMultipliers(lambda_.data(), lt.data());
+      nlp_.ShiftConstraintMultipliers(lambda_.data(), lt.data(), stages);
       lambda_ = lt;
     } else {
       nlp_.ColdStart(x_.data());
@@ -189,8 +190,8 @@ class IpoptSolver final : public MpcSolver {
     const bool warm = tnlp_->Prepare(input, options_.deadline_s, options_.warm_start);
     app_->Options()->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
     // From a shifted optimum the barrier starts almost at its final value; from an iterate a
-    // deadline cut short, at the value it had reached (a small mu there stalls the next solve:
-    // measured, every later solve then missed its deadline too).
+    // deadline or the iteration cap cut short, at the value it had reached (a small mu there
+    // stalls the next solve: measured, every later solve then missed its deadline too).
     app_->Options()->SetNumericValue("mu_init", warm ? next_warm_mu_ : 0.1);
     // Re-optimizing keeps the KKT structure and MUMPS's symbolic analysis across solves.
     const Ipopt::ApplicationReturnStatus rs =
@@ -199,7 +200,9 @@ class IpoptSolver final : public MpcSolver {
     MpcSolution sol;
     sol.iterations = tnlp_->iterations();
     sol.status = Classify(rs);
-    next_warm_mu_ = sol.status == SolveStatus::kDeadline ? std::max(tnlp_->mu(), 1e-5) : 1e-5;
+    const bool cut_short =
+        sol.status == SolveStatus::kDeadline || rs == Ipopt::Maximum_Iterations_Exceeded;
+    next_warm_mu_ = cut_short ? std::max(tnlp_->mu(), kConvergedMu) : kConvergedMu;
     if (tnlp_->have_solution() && sol.status != SolveStatus::kFailed) {
       tnlp_->nlp().Extract(tnlp_->x().data(), &sol);
     } else {
@@ -269,7 +272,8 @@ class IpoptSolver final : public MpcSolver {
   Ipopt::SmartPtr<MpcTnlp> tnlp_;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   bool optimized_once_ = false;
-  double next_warm_mu_ = 1e-5;
+  static constexpr double kConvergedMu = 1e-5;
+  double next_warm_mu_ = kConvergedMu;
 };
 
 }  // namespace

@@ -19,6 +19,24 @@ double SlackL2(const MpcWeights& w, int i) {
 
 }  // namespace
 
+void ShiftBlocks(const double* previous, double* shifted, int base, int width, int count,
+                 double stages) {
+  // Block k of the new plan starts `stages` later on the old plan's time axis; between two old
+  // blocks it is their linear blend (which keeps multipliers and slacks non-negative), past the
+  // end the last block is held.
+  const double shift = std::isfinite(stages) ? std::max(0.0, stages) : 1.0;
+  for (int k = 0; k < count; ++k) {
+    const double at = std::min(static_cast<double>(count - 1), k + shift);
+    const int lo = static_cast<int>(std::floor(at));
+    const int hi = std::min(lo + 1, count - 1);
+    const double w = at - lo;
+    for (int j = 0; j < width; ++j) {
+      shifted[base + width * k + j] =
+          (1.0 - w) * previous[base + width * lo + j] + w * previous[base + width * hi + j];
+    }
+  }
+}
+
 MultipleShootingNlp::MultipleShootingNlp(const MpcProblem& problem, HessianMode hessian)
     : problem_(problem), hessian_(hessian) {
   std::string error;
@@ -317,25 +335,16 @@ void MultipleShootingNlp::ColdStart(double* x) const {
   }
 }
 
-void MultipleShootingNlp::ShiftVariables(const double* previous, double* shifted) const {
-  for (int k = 0; k < N(); ++k) {
-    const int from = std::min(k + 1, N() - 1);
-    std::copy(previous + kStride * from, previous + kStride * (from + 1), shifted + kStride * k);
-  }
+void MultipleShootingNlp::ShiftVariables(const double* previous, double* shifted,
+                                         double stages) const {
+  ShiftBlocks(previous, shifted, 0, kStride, N(), stages);
 }
 
-void MultipleShootingNlp::ShiftConstraintMultipliers(const double* previous,
-                                                     double* shifted) const {
-  auto shift_block = [&](int base, int width, int count) {
-    for (int k = 0; k < count; ++k) {
-      const int from = std::min(k + 1, count - 1);
-      std::copy(previous + base + width * from, previous + base + width * (from + 1),
-                shifted + base + width * k);
-    }
-  };
-  shift_block(0, kNx, N());
-  shift_block(kNx * N(), 2 * kNs, N());
-  if (N() > 1) shift_block(kNx * N() + 2 * kNs * N(), kNu, N() - 1);
+void MultipleShootingNlp::ShiftConstraintMultipliers(const double* previous, double* shifted,
+                                                     double stages) const {
+  ShiftBlocks(previous, shifted, 0, kNx, N(), stages);
+  ShiftBlocks(previous, shifted, kNx * N(), 2 * kNs, N(), stages);
+  if (N() > 1) ShiftBlocks(previous, shifted, kNx * N() + 2 * kNs * N(), kNu, N() - 1, stages);
 }
 
 void MultipleShootingNlp::Extract(const double* x, MpcSolution* solution) const {

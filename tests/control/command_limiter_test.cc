@@ -142,6 +142,26 @@ TEST(CommandLimiter, LostTargetStopsTheBaseAtTheAccelLimitAndSweepsTowardsLastSi
   EXPECT_DOUBLE_EQ(c.omega_alpha_radps, -limits.lost_sweep_rate_radps);  // clockwise
 }
 
+TEST(CommandLimiter, LostTargetSweepHandsOverToTheBaseAtThePanLimit) {
+  CommandLimits limits;
+  Rig rig = Make(limits);
+  Observation seen = GoodObservation();  // person to the right: sweep clockwise
+  rig.safe->Compute(seen);
+  Observation lost = seen;
+  lost.valid = false;
+  lost.alpha_rad = limits.pan_min_rad + 1e-3;  // the pan has swept to its clockwise limit
+  Command c;
+  for (int i = 0; i < 80; ++i) c = rig.safe->Compute(lost);
+  EXPECT_EQ(c.omega_alpha_radps, 0.0);
+  EXPECT_DOUBLE_EQ(c.omega_r_radps, -limits.lost_sweep_rate_radps);
+  EXPECT_EQ(c.V_r_mps, 0.0);
+  // Far from the limit the pan searches and the base stays still.
+  lost.alpha_rad = 0.0;
+  for (int i = 0; i < 80; ++i) c = rig.safe->Compute(lost);
+  EXPECT_EQ(c.omega_r_radps, 0.0);
+  EXPECT_DOUBLE_EQ(c.omega_alpha_radps, -limits.lost_sweep_rate_radps);
+}
+
 TEST(CommandLimiter, HoldPolicyKeepsThePanStill) {
   CommandLimits limits;
   limits.lost_policy = LostTargetPolicy::kHold;

@@ -198,6 +198,25 @@ class FaultySolver final : public MpcSolver {
   int calls_ = 0;
 };
 
+// A stage (50 ms) is two control periods: the warm start must move the previous plan by the
+// time that passed, not by a whole stage. In steady tracking each solve then starts at the
+// optimum of the last one and converges in one Ipopt iteration.
+TEST(MpcWarmStart, SteadyTrackingNeedsOneIpoptIteration) {
+  MpcControllerOptions o = Options(MpcBackend::kIpopt, 20);
+  MpcController mpc(o);
+  ClosedLoopHarness h(o.problem.model, TypicalStart(), o.problem.limits.control_period_s);
+  const Eigen::Vector3d drift(20.0, 4.0, 1.0);
+  h.set_drift(drift);
+  mpc.SetImageDrift(drift);
+  int worst_steady_iterations = 0;
+  for (int i = 0; i < 160; ++i) {
+    h.Apply(mpc.Compute(h.Observe()));
+    ASSERT_EQ(mpc.stats().fallback, FallbackKind::kNone) << "step " << i;
+    if (i >= 80) worst_steady_iterations = std::max(worst_steady_iterations, mpc.stats().iterations);
+  }
+  EXPECT_LE(worst_steady_iterations, 1);  // 2 with a whole-stage shift
+}
+
 TEST(MpcFallback, FailureUsesShiftedPlanThenReferenceLaw) {
   for (SolveStatus fault : {SolveStatus::kFailed, SolveStatus::kDeadline}) {
     MpcControllerOptions o = Options(MpcBackend::kIpopt, 10);

@@ -165,5 +165,38 @@ TEST(MultipleShootingNlp, ColdStartIsDynamicallyConsistent) {
   for (int r = 0; r < kNx * nlp.N(); ++r) EXPECT_NEAR(g[r], 0.0, 1e-9);
 }
 
+TEST(ShiftBlocks, MovesBlendsAndHoldsTheLastBlock) {
+  // Three blocks of two values: block k holds (10k, 10k + 1).
+  const std::vector<double> previous = {0, 1, 10, 11, 20, 21};
+  std::vector<double> shifted(previous.size());
+  ShiftBlocks(previous.data(), shifted.data(), 0, 2, 3, 1.0);
+  EXPECT_EQ(shifted, (std::vector<double>{10, 11, 20, 21, 20, 21}));
+  ShiftBlocks(previous.data(), shifted.data(), 0, 2, 3, 0.5);
+  EXPECT_EQ(shifted, (std::vector<double>{5, 6, 15, 16, 20, 21}));
+  ShiftBlocks(previous.data(), shifted.data(), 0, 2, 3, 0.0);
+  EXPECT_EQ(shifted, previous);
+  ShiftBlocks(previous.data(), shifted.data(), 0, 2, 3, 7.0);
+  EXPECT_EQ(shifted, (std::vector<double>{20, 21, 20, 21, 20, 21}));
+}
+
+TEST(ShiftBlocks, InPlaceGivesTheSameAsACopy) {
+  std::vector<double> values = {0, 1, 10, 11, 20, 21, 30, 31};
+  std::vector<double> copy(values.size());
+  ShiftBlocks(values.data(), copy.data(), 2, 2, 3, 1.25);
+  ShiftBlocks(values.data(), values.data(), 2, 2, 3, 1.25);
+  EXPECT_EQ(values[0], 0);  // before `base`: untouched
+  EXPECT_EQ(values[1], 1);
+  for (size_t i = 2; i < values.size(); ++i) EXPECT_DOUBLE_EQ(values[i], copy[i]) << i;
+}
+
+TEST(ShiftBlocks, NegativeOrNonFiniteShiftsAreSafe) {
+  const std::vector<double> previous = {0, 10, 20};
+  std::vector<double> shifted(3);
+  ShiftBlocks(previous.data(), shifted.data(), 0, 1, 3, -2.0);
+  EXPECT_EQ(shifted, previous);
+  ShiftBlocks(previous.data(), shifted.data(), 0, 1, 3, std::nan(""));
+  EXPECT_EQ(shifted, (std::vector<double>{10, 20, 20}));
+}
+
 }  // namespace
 }  // namespace pantilt::control::mpc

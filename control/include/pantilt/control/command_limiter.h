@@ -37,7 +37,8 @@ struct CommandLimits {
   double control_period_s = 0.025;      // the accel limits act per period
   SaturationMode saturation = SaturationMode::kUniform;
   LostTargetPolicy lost_policy = LostTargetPolicy::kSweep;
-  double lost_sweep_rate_radps = 0.3;   // pan rate towards where the person was last seen
+  // Pan rate towards where the person was last seen; at the pan limit the base turns at it.
+  double lost_sweep_rate_radps = 0.3;
   double image_margin_px = 0.0;         // a box point closer than this to a border counts as out
 
   bool IsValid(std::string* error) const;
@@ -71,7 +72,8 @@ class SafeController final : public Controller {
   const CommandLimits& limits() const { return limits_; }
 
  private:
-  Command LostTargetCommand() const;
+  Command LostTargetCommand(const Observation& obs) const;
+  static constexpr double kSweepHandoverPeriods = 4.0;
   Command LimitRatesAndAccelerations(const Command& cmd) const;
   Command LimitPositions(const Command& cmd, const Observation& obs) const;
 

@@ -82,6 +82,8 @@ class MpcController final : public Controller {
   MpcSolution plan_;
   double plan_time_s_ = 0.0;
   bool have_plan_ = false;
+  double last_solve_t_s_ = 0.0;  // observation time of the previous solve, for the warm start
+  bool have_solved_ = false;
   MpcStats stats_;
   Diagnostics diagnostics_;
 };

@@ -74,6 +74,10 @@ struct MpcInput {
   StateVec x0 = StateVec::Zero();
   InputVec last_u = InputVec::Zero();
   Eigen::Vector3d image_drift_pxps = Eigen::Vector3d::Zero();
+  // Time since the previous solve: the warm start moves the previous plan this far along its
+  // time axis. A stage (dt_s) is often longer than a control period, so a whole-stage shift
+  // would start every solve half a stage off the optimum.
+  double since_previous_s = 0.0;
 };
 
 // Continuous dynamics with the drift, templated for Jets.

@@ -23,7 +23,13 @@ const char* ToString(SolveStatus s);
 struct MpcSolverOptions {
   MpcBackend backend = MpcBackend::kIpopt;
   double deadline_s = 0.020;  // per solve (inside one 25 ms tracker frame)
-  int max_iterations = 50;        // Ipopt
+  // Ipopt: warm started, a solve converges in one or two iterations while tracking; during
+  // an acquisition or a sudden turn the cap returns the iterate reached and the next solves
+  // carry on from it (real-time-iteration style). Measured: with the cap at 5 instead of 50
+  // the harness cost changes by +1 %, the p99 solve time at N = 20 halves, and the noisy
+  // indoor/outdoor scenarios track better (indoor visible 0.56 -> 1.00; the converged plans
+  // react to measurement noise and latency with larger swings).
+  int max_iterations = 5;
   // Ceres: a few Levenberg-Marquardt steps per control period, warm started, converge over
   // successive periods (real-time-iteration style); on the harness 4 steps give the same
   // closed-loop cost as 10 or 50 within 1 %, 2 steps 50 % more. Active input bounds make full

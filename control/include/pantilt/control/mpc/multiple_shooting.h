@@ -16,6 +16,12 @@
 
 namespace pantilt::control::mpc {
 
+// Moves `count` blocks of `width` values starting at `base` by `stages` stages; see
+// MultipleShootingNlp::ShiftVariables. `previous` and `shifted` may be the same array (blocks are
+// written in ascending order and each reads only blocks at or after itself).
+void ShiftBlocks(const double* previous, double* shifted, int base, int width, int count,
+                 double stages);
+
 class MultipleShootingNlp final {
  public:
   static constexpr int kStride = kNu + kNx + kNs;
@@ -47,10 +53,10 @@ class MultipleShootingNlp final {
 
   // A start simulated from x0 with inputs held at the last command (clamped into bounds).
   void ColdStart(double* x) const;
-  // The previous primal (or per-variable multiplier) vector moved one stage earlier, the last
-  // stage repeated; `per_constraint` selects the constraint-multiplier layout.
-  void ShiftVariables(const double* previous, double* shifted) const;
-  void ShiftConstraintMultipliers(const double* previous, double* shifted) const;
+  // The previous primal (or per-variable multiplier) vector moved `stages` (fractional) stages
+  // earlier, blending neighbouring stages, the last stage held.
+  void ShiftVariables(const double* previous, double* shifted, double stages) const;
+  void ShiftConstraintMultipliers(const double* previous, double* shifted, double stages) const;
 
   // Unpacks a primal vector into a plan.
   void Extract(const double* x, MpcSolution* solution) const;
