@@ -1,4 +1,8 @@
 // The MPC in the simulator's closed loop, against the reference law on the same scenarios.
+#include <cctype>
+#include <string>
+#include <tuple>
+
 #include <gtest/gtest.h>
 
 #include "pantilt/sim/closed_loop.h"
@@ -9,7 +13,7 @@ namespace pantilt::sim {
 namespace {
 
 // Wall-clock deadlines would make results machine-dependent; iteration limits bound the solves.
-const std::string kNoDeadline = "mpc.deadline_s=1000";
+constexpr const char* kNoDeadline = "mpc.deadline_s=1000";
 
 Metrics RunMetrics(const Scenario& s, const std::string& controller) {
   auto c = MakeController(controller, s);
@@ -18,14 +22,29 @@ Metrics RunMetrics(const Scenario& s, const std::string& controller) {
 
 class MpcBackends : public ::testing::TestWithParam<const char*> {};
 
-TEST_P(MpcBackends, NeverBreaksAHardLimitOnAnyShippedScenario) {
-  for (const auto& name : ListScenarios()) {
-    const Scenario s = LoadScenario(name, {"duration_s=2.5", kNoDeadline});
-    const Metrics m = RunMetrics(s, GetParam());
-    EXPECT_EQ(m.limit_violations, 0) << name;
-    EXPECT_GT(m.visible_fraction, 0.5) << name;
-  }
+// One test per backend and scenario, so CTest spreads them over the cores.
+class MpcOnEveryScenario
+    : public ::testing::TestWithParam<std::tuple<const char*, std::string>> {};
+
+TEST_P(MpcOnEveryScenario, NeverBreaksAHardLimit) {
+  const auto& [controller, name] = GetParam();
+  const Scenario s = LoadScenario(name, {"duration_s=2.5", kNoDeadline});
+  const Metrics m = RunMetrics(s, controller);
+  EXPECT_EQ(m.limit_violations, 0);
+  EXPECT_GT(m.visible_fraction, 0.5);
 }
+
+INSTANTIATE_TEST_SUITE_P(Sim, MpcOnEveryScenario,
+                         ::testing::Combine(::testing::Values("mpc-ipopt", "mpc-ceres"),
+                                            ::testing::ValuesIn(ListScenarios())),
+                         [](const auto& info) {
+                           std::string n = std::string(std::get<0>(info.param)) + "_" +
+                                           std::get<1>(info.param);
+                           for (char& ch : n) {
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           }
+                           return n;
+                         });
 
 TEST_P(MpcBackends, KeepsThePersonInViewWhereTheReferenceLawLosesThem) {
   const Scenario s = LoadScenario("pan-limit", {"duration_s=20", kNoDeadline});
