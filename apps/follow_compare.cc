@@ -57,12 +57,21 @@ std::string Format(double x) {
   return s.str();
 }
 
+// One metric of a run's summary, or null when the run failed or did not measure it (json's
+// const operator[] on a missing key is undefined behaviour: a failed run crashed the report).
+json Metric(const json& summary, const std::string& key) {
+  const auto metrics = summary.find("metrics");
+  if (metrics == summary.end() || !metrics->is_object()) return nullptr;
+  const auto v = metrics->find(key);
+  return v == metrics->end() ? json(nullptr) : *v;
+}
+
 // Mean over seeds of one metric for one scenario and variant; NaN when not measured.
 double MeanMetric(const std::vector<json>& summaries, const char* key) {
   double sum = 0.0;
   int n = 0;
   for (const json& s : summaries) {
-    const json& v = s["metrics"][key];
+    const json v = Metric(s, key);
     if (v.is_number()) {
       sum += v.get<double>();
       ++n;
@@ -106,13 +115,20 @@ void WriteResultsCsv(const fs::path& path, const std::vector<RunKey>& runs,
                      const std::vector<json>& summaries) {
   std::ofstream csv(path);
   csv << "scenario,controller,seed";
-  const json& first_metrics = summaries.front()["metrics"];
-  for (const auto& kv : first_metrics.items()) csv << ',' << kv.key();
+  // The columns come from the first run that produced metrics; failed runs get empty cells.
+  std::vector<std::string> keys;
+  for (const json& s : summaries) {
+    const auto metrics = s.find("metrics");
+    if (metrics == s.end() || !metrics->is_object() || metrics->empty()) continue;
+    for (const auto& kv : metrics->items()) keys.push_back(kv.key());
+    break;
+  }
+  for (const auto& key : keys) csv << ',' << key;
   csv << '\n';
   for (std::size_t i = 0; i < runs.size(); ++i) {
     csv << runs[i].scenario << ',' << runs[i].variant->label << ',' << runs[i].seed;
-    for (const auto& kv : first_metrics.items()) {
-      const json& v = summaries[i]["metrics"][kv.key()];
+    for (const auto& key : keys) {
+      const json v = Metric(summaries[i], key);
       csv << ',' << (v.is_number() ? v.dump() : "");
     }
     csv << '\n';
