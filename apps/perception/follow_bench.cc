@@ -1,7 +1,8 @@
 // follow_bench: a rendered benchmark set with exact ground truth (scale change, fast motion, full
-// occlusion, out-of-view and return, look-alike crossing) and one table comparing FlowTrack++
-// (K = 0 / K > 0, with and without recovery) with OpenCV's CSRT, KCF and MIL trackers.
+// occlusion, out-of-view and return, look-alike crossing, pillar pass) and one table comparing
+// FlowTrack++ (K = 0 / K > 0, with and without recovery) with OpenCV's CSRT, KCF and MIL trackers.
 // --write DIR also saves each sequence as an OTB folder (img/0001.png ..., groundtruth_rect.txt).
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include <functional>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -110,6 +112,13 @@ std::vector<Sequence> BenchmarkSet(const FrameRenderer& r, int n) {
     s->people[0].y_m = 1.2 - 0.06 * k;
     s->people[1].y_m = -1.6 + 0.08 * k;
   }));
+  // The sim's `pillar` scenario in miniature: behind a pillar, then in front of a low crate.
+  WorldScene pillar = Room();
+  pillar.people = {Walker(1, 2, 6.0, 1.8)};
+  pillar.occluders.push_back({4.0, 0.6, 0.7, 0.7, 2.5});
+  pillar.occluders.push_back({6.6, -1.2, 0.5, 3.0, 0.9});
+  set.push_back(Render(r, "pillar_pass", n, pillar,
+                       [](int k, WorldScene* s) { s->people[0].y_m = 1.8 - 0.06 * k; }));
   return set;
 }
 
@@ -120,10 +129,11 @@ struct Runner {
   std::function<cv::Rect2d(const cv::Mat&)> track;
 };
 
-Runner FlowTrack(int k, bool recovery) {
+Runner FlowTrack(int k, bool recovery, bool coast) {
   auto options = std::make_shared<FlowTrackOptions>();
   options->flow_frames = k;
   options->recovery = recovery;
+  options->coast_crossings = coast;
   auto tracker = std::make_shared<std::unique_ptr<FlowTrackPP>>();
   const std::string name = "FlowTrack++ K=" + std::to_string(k) + (recovery ? " +rec" : " -rec");
   return {name,
@@ -163,34 +173,66 @@ void WriteOtb(const Sequence& seq, const fs::path& dir) {
   }
 }
 
+// The sequences named in a comma list (all when empty); an unknown name is an error.
+std::vector<Sequence> Select(std::vector<Sequence> set, const std::string& names) {
+  if (names.empty()) return set;
+  std::vector<Sequence> chosen;
+  std::stringstream in(names);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    const auto it =
+        std::find_if(set.begin(), set.end(), [&](const Sequence& s) { return s.name == name; });
+    if (it == set.end()) {
+      std::string known;
+      for (const Sequence& s : set) known += " " + s.name;
+      throw std::invalid_argument("--sequences: no sequence '" + name + "' (known:" + known + ")");
+    }
+    chosen.push_back(*it);
+  }
+  return chosen;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int frames = 60;
-  std::string write_dir;
-  bool quick = false;
+  std::string write_dir, sequences;
+  bool quick = false, write_only = false, no_coast = false;
+  std::uint64_t seed = 1;
   CLI::App app{"Rendered tracking benchmark: FlowTrack++ vs OpenCV trackers"};
-  app.add_option("--frames", frames, "frames per sequence");
+  app.add_option("--frames", frames, "frames per sequence")->check(CLI::Range(2, 100000));
   app.add_option("--write", write_dir, "also save the sequences as OTB folders here");
+  app.add_flag("--write-only", write_only, "save the sequences (--write) and track nothing");
+  app.add_option("--sequences", sequences, "comma list of sequences to use (default: all)");
+  app.add_option("--seed", seed, "renderer seed: ground and wall textures, pixel noise");
   app.add_flag("--quick", quick, "FlowTrack++ K=0/K=2 with recovery and KCF only");
+  app.add_flag("--no-coast", no_coast, "FlowTrack++ without coasting through crossings");
   CLI11_PARSE(app, argc, argv);
   try {
+    if (write_only && write_dir.empty()) {
+      throw std::invalid_argument("--write-only needs --write DIR");
+    }
     cv::setNumThreads(1);
-    const FrameRenderer renderer{FrameRendererOptions{}};
-    const std::vector<Sequence> set = BenchmarkSet(renderer, frames);
+    FrameRendererOptions render_options;
+    render_options.seed = seed;
+    const FrameRenderer renderer{render_options};
+    const std::vector<Sequence> set = Select(BenchmarkSet(renderer, frames), sequences);
     if (!write_dir.empty()) {
       for (const Sequence& s : set) WriteOtb(s, write_dir);
     }
-    std::vector<Runner> runners = {FlowTrack(0, true), FlowTrack(2, true)};
+    if (write_only) return 0;
+    std::vector<Runner> runners = {FlowTrack(0, true, !no_coast), FlowTrack(2, true, !no_coast)};
     if (!quick) {
-      runners.push_back(FlowTrack(0, false));
-      runners.push_back(FlowTrack(2, false));
+      runners.push_back(FlowTrack(0, false, !no_coast));
+      runners.push_back(FlowTrack(2, false, !no_coast));
       runners.push_back(OpenCv("CSRT", [] { return cv::TrackerCSRT::create(); }));
       runners.push_back(OpenCv("MIL", [] { return cv::TrackerMIL::create(); }));
     }
     runners.push_back(OpenCv("KCF", [] { return cv::TrackerKCF::create(); }));
 
-    std::printf("AUC / precision@20px per sequence (%d frames each, 640x480, 1 thread)\n", frames);
+    std::printf("AUC / precision@20px per sequence (%d frames each, 640x480, seed %llu, "
+                "FlowTrack++ coasting %s, 1 thread)\n",
+                frames, static_cast<unsigned long long>(seed), no_coast ? "off" : "on");
     std::printf("| %-20s |", "tracker");
     for (const Sequence& s : set) std::printf(" %-18s |", s.name.c_str());
     std::printf(" %-11s | %-8s |\n", "all", "ms/frame");

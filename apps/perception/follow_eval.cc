@@ -29,14 +29,25 @@ std::vector<cv::Rect2d> ReadPredictions(const fs::path& path) {
   while (std::getline(in, line)) {
     ++number;
     if (line.empty()) continue;
+    const std::string where = path.string() + ":" + std::to_string(number) + ": ";
     std::istringstream row(line);
     std::string field;
     std::vector<double> v;
-    for (int i = 0; i < 5 && std::getline(row, field, ','); ++i) v.push_back(std::stod(field));
-    if (v.size() < 5) {
-      throw std::runtime_error(path.string() + ":" + std::to_string(number) +
-                               ": expected frame,x,y,w,h,...");
+    for (int i = 0; i < 5 && std::getline(row, field, ','); ++i) {
+      std::size_t used = 0;
+      double value = 0.0;
+      try {
+        value = std::stod(field, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used == 0 || used != field.size()) {
+        throw std::runtime_error(where + "field " + std::to_string(i + 1) + " is not a number: '" +
+                                 field + "'");
+      }
+      v.push_back(value);
     }
+    if (v.size() < 5) throw std::runtime_error(where + "expected frame,x,y,w,h,...");
     boxes.emplace_back(v[1], v[2], v[3], v[4]);
   }
   return boxes;

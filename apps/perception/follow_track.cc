@@ -3,12 +3,14 @@
 // DIR/summary.json and optionally an overlay video.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -36,6 +38,7 @@ struct Args {
   int flow_interval = 1;
   bool no_recovery = false;
   bool no_distractors = false;
+  bool no_coast = false;
   bool confirm = false;
   bool no_flow_search = false;
   double size_lr = -1.0;
@@ -88,8 +91,13 @@ cv::Rect2d ParseBox(const std::string& text) {
   double x, y, w, h;
   char c1, c2, c3;
   std::istringstream in(text);
-  if (!(in >> x >> c1 >> y >> c2 >> w >> c3 >> h) || c1 != ',' || c2 != ',' || c3 != ',') {
+  if (!(in >> x >> c1 >> y >> c2 >> w >> c3 >> h) || c1 != ',' || c2 != ',' || c3 != ',' ||
+      !(in >> std::ws).eof()) {
     throw std::invalid_argument("--init expects x,y,w,h, got '" + text + "'");
+  }
+  if (!(std::isfinite(x) && std::isfinite(y) && w > 0.0 && h > 0.0 && std::isfinite(w) &&
+        std::isfinite(h))) {
+    throw std::invalid_argument("--init needs a positive width and height, got '" + text + "'");
   }
   return {x, y, w, h};
 }
@@ -106,6 +114,12 @@ void DrawOverlay(cv::Mat* frame, const cv::Rect2d& box, double score, const std:
 
 int Run(const Args& args) {
   cv::setNumThreads(1);
+  // Bad arguments fail before any output is written.
+  if (args.detector != "yolo" && args.detector != "fastestdet") {
+    throw std::invalid_argument("--detector must be yolo or fastestdet");
+  }
+  std::optional<cv::Rect2d> init;
+  if (!args.init.empty()) init = ParseBox(args.init);
   FrameSource source(args.input);
   fs::create_directories(args.out_dir);
   std::ofstream csv(fs::path(args.out_dir) / "boxes.csv");
@@ -116,9 +130,6 @@ int Run(const Args& args) {
   DetectorOptions det_options;
   det_options.model =
       args.detector == "fastestdet" ? DetectorModel::kFastestDet : DetectorModel::kYoloFastestBody;
-  if (args.detector != "yolo" && args.detector != "fastestdet") {
-    throw std::invalid_argument("--detector must be yolo or fastestdet");
-  }
   std::unique_ptr<PersonDetector> detector;
   if (args.init.empty() || args.confirm) detector = MakePersonDetector(det_options);
   FlowTrackOptions options;
@@ -126,14 +137,13 @@ int Run(const Args& args) {
   options.flow_interval = args.flow_interval;
   options.recovery = !args.no_recovery;
   options.suppress_distractors = !args.no_distractors;
+  options.coast_crossings = !args.no_coast;
   options.flow_guided_search = !args.no_flow_search;
   if (args.size_lr >= 0.0) options.size_lr = args.size_lr;
   if (args.distractor_penalty >= 0.0) options.distractor_penalty = args.distractor_penalty;
   if (args.peak_ratio > 0.0) options.distractor_peak_ratio = args.peak_ratio;
   FlowTrackPP tracker(options, args.confirm ? detector.get() : nullptr);
   std::optional<TrackStarter> starter;
-  std::optional<cv::Rect2d> init;
-  if (!args.init.empty()) init = ParseBox(args.init);
 
   cv::VideoWriter writer;
   cv::Mat frame;
@@ -204,6 +214,8 @@ int main(int argc, char** argv) {
   app.add_option("--interval", args.flow_interval, "store one frame for aggregation every N");
   app.add_flag("--no-recovery", args.no_recovery, "disable Algorithm 1 failure recovery");
   app.add_flag("--no-distractors", args.no_distractors, "disable distractor suppression");
+  app.add_flag("--no-coast", args.no_coast,
+               "do not coast at the target's earlier velocity while a look-alike is near");
   app.add_flag("--no-flow-search", args.no_flow_search,
                "centre the search on the smoothed velocity, not the target's flow");
   app.add_option("--size-lr", args.size_lr, "box size learning rate (default 0.39)");

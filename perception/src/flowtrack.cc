@@ -110,6 +110,8 @@ bool FlowTrackOptions::IsValid(std::string* error) const {
   if (!(distractor_size_lr_scale >= 0.0 && distractor_size_lr_scale <= 1.0)) {
     return fail("distractor_size_lr_scale must lie in [0, 1]");
   }
+  if (!(crossing_near_widths >= 0.0)) return fail("crossing_near_widths must be non-negative");
+  if (crossing_max_coast_frames < 0) return fail("crossing_max_coast_frames must be non-negative");
   if (!(appearance_floor < appearance_full && appearance_full <= 1.0)) {
     return fail("appearance_floor must be below appearance_full <= 1");
   }
@@ -174,6 +176,10 @@ void FlowTrackPP::Init(const cv::Mat& bgr, const cv::Rect2d& box_px) {
   cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
   frame_index_ = 0;
   last_distractor_frame_ = -1000;
+  last_near_distractor_frame_ = -1000;
+  clear_velocity_px_ = {0.0, 0.0};
+  coast_anchor_px_ = centre_px_;
+  coast_anchor_frame_ = 0;
   Remember(gray, search, crop);
   failure_state_ = false;
   failed_frames_ = 0;
@@ -364,7 +370,16 @@ TrackResult FlowTrackPP::TrackNormal(const cv::Mat& bgr) {
   // no previous frame, a constant-velocity guess), so that when two people cross, the one that
   // carries on the target's motion is favoured.
   const cv::Point2d motion = PredictMotion(gray);
-  const Crop crop{centre_px_ + motion, ContextSide()};
+  // Next to a look-alike that flow mixes both people's motion and the box drifts to the pair's
+  // midpoint, so the search coasts on the target's earlier velocity until they have parted.
+  const bool coasting =
+      options_.coast_crossings &&
+      frame_index_ - last_near_distractor_frame_ <= kDistractorMemoryFrames &&
+      frame_index_ - coast_anchor_frame_ <= options_.crossing_max_coast_frames;
+  const cv::Point2d search_centre =
+      coasting ? coast_anchor_px_ + clear_velocity_px_ * (frame_index_ - coast_anchor_frame_)
+               : centre_px_ + motion;
+  const Crop crop{search_centre, ContextSide()};
   const cv::Mat features =
       nets_.Features(CropSquare(bgr, crop.centre_px, crop.side_px, kInstanceSizePx, pad_));
   const cv::Mat fused =
@@ -386,11 +401,17 @@ TrackResult FlowTrackPP::TrackNormal(const cv::Mat& bgr) {
                 size_px_.height * (1.0 - lr) + best.size_px.height * lr};
     ClampState(bgr.size());
     if (best.confidence >= options_.th_high) CollectPeaks(head, fused, crop, best);
+    if (!coasting) {
+      clear_velocity_px_ = clear_velocity_px_ * (1.0 - a) + motion * a;
+      coast_anchor_px_ = centre_px_;
+      coast_anchor_frame_ = frame_index_;
+    }
   }
   if (frame_index_ % options_.flow_interval == 0) Remember(gray, features, crop);
   previous_gray_ = gray;
   if (lost) {
     velocity_px_ = {0.0, 0.0};
+    last_near_distractor_frame_ = -1000;
     previous_gray_.release();
     failure_state_ = true;
     failed_frames_ = 0;
@@ -452,6 +473,9 @@ TrackResult FlowTrackPP::TrackFailed(const cv::Mat& bgr) {
   centre_px_ = {found.x + 0.5 * found.width, found.y + 0.5 * found.height};
   if (confirm_detector_ != nullptr) size_px_ = found.size();
   ClampState(bgr.size());
+  clear_velocity_px_ = {0.0, 0.0};
+  coast_anchor_px_ = centre_px_;
+  coast_anchor_frame_ = frame_index_;
   failure_state_ = false;
   failed_frames_ = 0;
   return {box(), best.confidence, best.score, best.appearance, TrackerState::kRecovered};
@@ -492,6 +516,8 @@ void FlowTrackPP::CollectPeaks(const HeadOutput& head, const cv::Mat& features, 
                            std::abs(GridToCropPx(i) - by) > half_h + kFeatureStridePx;
       if (!outside) continue;
       last_distractor_frame_ = frame_index_;
+      const double near_px = options_.crossing_near_widths * size_px_.width * scale;
+      if (std::abs(GridToCropPx(j) - bx) < near_px) last_near_distractor_frame_ = frame_index_;
       AddDistractor(Descriptor(features, j, i,
                                static_cast<int>(std::lround(0.5 * half_w / kFeatureStridePx)),
                                static_cast<int>(std::lround(0.5 * half_h / kFeatureStridePx))));

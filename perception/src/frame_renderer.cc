@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -85,6 +86,62 @@ cv::Rect RoiOf(const std::vector<cv::Point2d>& poly, const cv::Size& image) {
           static_cast<int>(y1 - y0)};
 }
 
+// One frame being drawn: colour, what covers each pixel (0 ground or sky, kSolidId a wall or
+// box, 1 + i person i) and the inverse depth 1/z of the nearest wall or box there (0: none).
+struct Canvas {
+  cv::Mat image;          // CV_8UC3
+  cv::Mat ids;            // CV_8U
+  cv::Mat inverse_depth;  // CV_32F
+};
+
+// 1/z over a plane as an affine function of the pixel coordinates: on the plane n . X = d
+// (camera frame) the ray X = z ((u - cx) / fx, (v - cy) / fy, 1) has 1/z = n . ray / d. Planes
+// then compare by a few multiply-adds per pixel, which is what makes the depth test cheap.
+struct InverseDepth {
+  double per_u = 0.0, per_v = 0.0, offset = 0.0;
+  // Pixel (x, y) covers [x, x + 1) x [y, y + 1); its centre stands for it.
+  float At(int x, int y) const {
+    return static_cast<float>(per_u * (x + 0.5) + per_v * (y + 0.5) + offset);
+  }
+};
+
+// False for a plane through the camera centre: seen edge-on, it covers no area.
+bool PlaneInverseDepth(const View& view, const Vec3& point_world, const Vec3& normal_world,
+                       InverseDepth* out) {
+  const Vec3 n = view.world_r_camera.transpose() * normal_world;
+  const double d = n.dot(view.ToCamera(point_world));
+  if (std::abs(d) < 1e-12) return false;
+  const models::PinholeCamera& c = view.camera;
+  out->per_u = n.x() / (c.fx_px * d);
+  out->per_v = n.y() / (c.fy_px * d);
+  out->offset = (n.z() - n.x() * c.cx_px / c.fx_px - n.y() * c.cy_px / c.fy_px) / d;
+  return true;
+}
+
+// Paints the masked pixels of `roi` where `plane` is nearer than every solid drawn so far, with
+// the colour of `patch` (roi-sized) or, when `patch` is empty, `colour`.
+void PaintSolid(const cv::Rect& roi, const cv::Mat& mask, const InverseDepth& plane,
+                const cv::Mat& patch, const cv::Scalar& colour, Canvas* canvas) {
+  const cv::Vec3b flat(cv::saturate_cast<std::uint8_t>(colour[0]),
+                       cv::saturate_cast<std::uint8_t>(colour[1]),
+                       cv::saturate_cast<std::uint8_t>(colour[2]));
+  for (int y = 0; y < roi.height; ++y) {
+    const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+    cv::Vec3b* o = canvas->image.ptr<cv::Vec3b>(roi.y + y) + roi.x;
+    std::uint8_t* id = canvas->ids.ptr<std::uint8_t>(roi.y + y) + roi.x;
+    float* depth = canvas->inverse_depth.ptr<float>(roi.y + y) + roi.x;
+    const cv::Vec3b* p = patch.empty() ? nullptr : patch.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < roi.width; ++x) {
+      if (m[x] == 0) continue;
+      const float inverse = plane.At(roi.x + x, roi.y + y);
+      if (!(inverse > depth[x])) continue;
+      o[x] = p != nullptr ? p[x] : flat;
+      id[x] = kSolidId;
+      depth[x] = inverse;
+    }
+  }
+}
+
 void FillPolygon(const std::vector<cv::Point2d>& poly, const cv::Rect& roi, cv::Mat* mask) {
   std::vector<cv::Point> pts;
   constexpr int kShift = 4;  // sub-pixel vertices
@@ -158,11 +215,13 @@ void SkyAndGround(const View& view, const cv::Mat& ground, double m_per_px, cv::
 }
 
 void DrawWall(const View& view, const Wall& wall, const cv::Mat& tex, double m_per_px,
-              cv::Mat* image, cv::Mat* ids) {
+              Canvas* canvas) {
   const Vec3 a(wall.x0_m, wall.y0_m, 0.0), b(wall.x1_m, wall.y1_m, 0.0), up(0, 0, wall.height_m);
   const std::vector<cv::Point2d> poly = ProjectPolygon(view, {a, b, b + up, a + up});
   if (poly.size() < 3) return;
-  const cv::Rect roi = RoiOf(poly, image->size());
+  InverseDepth plane;
+  if (!PlaneInverseDepth(view, a, (b - a).cross(up), &plane)) return;
+  const cv::Rect roi = RoiOf(poly, canvas->image.size());
   if (roi.area() == 0) return;
   const Vec3 along = (b - a).normalized() * m_per_px;
   const cv::Matx33d h =
@@ -170,12 +229,15 @@ void DrawWall(const View& view, const Wall& wall, const cv::Mat& tex, double m_p
   cv::Mat patch, mask = cv::Mat::zeros(roi.size(), CV_8U);
   cv::warpPerspective(tex, patch, h, roi.size(), cv::INTER_LINEAR, cv::BORDER_WRAP);
   FillPolygon(poly, roi, &mask);
-  patch.copyTo((*image)(roi), mask);
-  (*ids)(roi).setTo(kSolidId, mask);
+  PaintSolid(roi, mask, plane, patch, cv::Scalar(), canvas);
 }
 
-void DrawBox(const View& view, const BoxOccluder& box, cv::Mat* image, cv::Mat* ids) {
-  const double hx = 0.5 * box.size_x_m, hy = 0.5 * box.size_y_m, z = box.height_m;
+void DrawBox(const View& view, const BoxOccluder& box, Canvas* canvas) {
+  // The box's own axes: ex along size_x, ey along size_y, turned by yaw about the vertical.
+  const Vec3 ex(std::cos(box.yaw_rad), std::sin(box.yaw_rad), 0.0);
+  const Vec3 ey(-ex.y(), ex.x(), 0.0);
+  const Vec3 hx = 0.5 * box.size_x_m * ex, hy = 0.5 * box.size_y_m * ey;
+  const Vec3 z(0, 0, box.height_m);
   const Vec3 c(box.x_m, box.y_m, 0.0);
   struct Face {
     Vec3 normal;
@@ -183,33 +245,24 @@ void DrawBox(const View& view, const BoxOccluder& box, cv::Mat* image, cv::Mat* 
     double shade;
   };
   const std::vector<Face> faces = {
-      {{1, 0, 0},
-       {c + Vec3(hx, -hy, 0), c + Vec3(hx, hy, 0), c + Vec3(hx, hy, z), c + Vec3(hx, -hy, z)},
-       0.85},
-      {{-1, 0, 0},
-       {c + Vec3(-hx, -hy, 0), c + Vec3(-hx, hy, 0), c + Vec3(-hx, hy, z), c + Vec3(-hx, -hy, z)},
-       0.7},
-      {{0, 1, 0},
-       {c + Vec3(-hx, hy, 0), c + Vec3(hx, hy, 0), c + Vec3(hx, hy, z), c + Vec3(-hx, hy, z)},
-       0.95},
-      {{0, -1, 0},
-       {c + Vec3(-hx, -hy, 0), c + Vec3(hx, -hy, 0), c + Vec3(hx, -hy, z), c + Vec3(-hx, -hy, z)},
-       0.6},
-      {{0, 0, 1},
-       {c + Vec3(-hx, -hy, z), c + Vec3(hx, -hy, z), c + Vec3(hx, hy, z), c + Vec3(-hx, hy, z)},
-       1.1},
+      {ex, {c + hx - hy, c + hx + hy, c + hx + hy + z, c + hx - hy + z}, 0.85},
+      {-ex, {c - hx - hy, c - hx + hy, c - hx + hy + z, c - hx - hy + z}, 0.7},
+      {ey, {c - hx + hy, c + hx + hy, c + hx + hy + z, c - hx + hy + z}, 0.95},
+      {-ey, {c - hx - hy, c + hx - hy, c + hx - hy + z, c - hx - hy + z}, 0.6},
+      {Vec3(0, 0, 1), {c - hx - hy + z, c + hx - hy + z, c + hx + hy + z, c - hx + hy + z}, 1.1},
   };
   for (const Face& f : faces) {
-    // A convex box shows only the faces turned towards the camera, and those never overlap.
+    // Only the faces turned towards the camera show (back faces are hidden by the front ones).
     if (f.normal.dot(view.centre - f.corners[0]) <= 0.0) continue;
     const std::vector<cv::Point2d> poly = ProjectPolygon(view, f.corners);
     if (poly.size() < 3) continue;
-    const cv::Rect roi = RoiOf(poly, image->size());
+    InverseDepth plane;
+    if (!PlaneInverseDepth(view, f.corners[0], f.normal, &plane)) continue;
+    const cv::Rect roi = RoiOf(poly, canvas->image.size());
     if (roi.area() == 0) continue;
     cv::Mat mask = cv::Mat::zeros(roi.size(), CV_8U);
     FillPolygon(poly, roi, &mask);
-    (*image)(roi).setTo(box.bgr * f.shade, mask);
-    (*ids)(roi).setTo(kSolidId, mask);
+    PaintSolid(roi, mask, plane, cv::Mat(), box.bgr * f.shade, canvas);
   }
 }
 
@@ -226,7 +279,7 @@ double PolygonArea(const std::vector<cv::Point2d>& poly) {
 // Draws one person's billboard and fills `truth`; returns the silhouette area the person would
 // cover in an unbounded image (0 when not in front of the camera).
 double DrawPerson(const View& view, const PersonInstance& p, const cv::Mat& rgba, double fill,
-                  std::uint8_t id, cv::Mat* image, cv::Mat* ids, PersonTruth* truth) {
+                  std::uint8_t id, Canvas* canvas, PersonTruth* truth) {
   // The billboard faces the camera: its width runs perpendicular to the horizontal line of
   // sight, pointing to the image right. The 1 px sprite margin lies outside the person.
   const Vec3 foot(p.x_m, p.y_m, 0.0);
@@ -257,8 +310,10 @@ double DrawPerson(const View& view, const PersonInstance& p, const cv::Mat& rgba
   }
   truth->box_px = cv::Rect2d(x0, y0, x1 - x0, y1 - y0);
   const double area = PolygonArea(quad) * fill;
-  const cv::Rect roi = RoiOf(quad, image->size());
+  const cv::Rect roi = RoiOf(quad, canvas->image.size());
   if (roi.area() == 0) return area;
+  InverseDepth plane;
+  if (!PlaneInverseDepth(view, foot, side.cross(up), &plane)) return area;
   // Sprite pixel edges 1 .. cols-1 (centres 0.5 .. cols-1.5) span the person.
   const std::vector<cv::Point2f> src = {{0.5f, 0.5f},
                                         {rgba.cols - 1.5f, 0.5f},
@@ -269,13 +324,16 @@ double DrawPerson(const View& view, const PersonInstance& p, const cv::Mat& rgba
   cv::Mat patch;
   cv::warpPerspective(rgba, patch, cv::getPerspectiveTransform(src, dst_roi), roi.size(),
                       cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  // People go far to near over each other (alpha blending needs that order) but are depth-tested
+  // against the walls and boxes, so a wide panel hides a person behind it wherever its centre is.
   for (int y = 0; y < roi.height; ++y) {
     const cv::Vec4b* s = patch.ptr<cv::Vec4b>(y);
-    cv::Vec3b* o = image->ptr<cv::Vec3b>(roi.y + y) + roi.x;
-    std::uint8_t* m = ids->ptr<std::uint8_t>(roi.y + y) + roi.x;
+    cv::Vec3b* o = canvas->image.ptr<cv::Vec3b>(roi.y + y) + roi.x;
+    std::uint8_t* m = canvas->ids.ptr<std::uint8_t>(roi.y + y) + roi.x;
+    const float* depth = canvas->inverse_depth.ptr<float>(roi.y + y) + roi.x;
     for (int x = 0; x < roi.width; ++x) {
       const int a = s[x][3];
-      if (a == 0) continue;
+      if (a == 0 || !(plane.At(roi.x + x, roi.y + y) > depth[x])) continue;
       for (int c = 0; c < 3; ++c) {
         o[x][c] = static_cast<std::uint8_t>((s[x][c] * a + o[x][c] * (255 - a) + 127) / 255);
       }
@@ -344,52 +402,42 @@ RenderedFrame FrameRenderer::Render(const WorldScene& scene, const models::Pinho
   view.centre = models::CameraCentreInWorld(rig, mount_height_m);
   view.k = cv::Matx33d(camera.fx_px, 0, camera.cx_px, 0, camera.fy_px, camera.cy_px, 0, 0, 1);
 
-  RenderedFrame frame;
-  frame.bgr.create(camera.height_px, camera.width_px, CV_8UC3);
-  SkyAndGround(view, ground_texture_, options_.ground_m_per_px, &frame.bgr);
-  cv::Mat ids = cv::Mat::zeros(frame.bgr.size(), CV_8U);
+  Canvas canvas;
+  canvas.image.create(camera.height_px, camera.width_px, CV_8UC3);
+  SkyAndGround(view, ground_texture_, options_.ground_m_per_px, &canvas.image);
+  canvas.ids = cv::Mat::zeros(canvas.image.size(), CV_8U);
+  canvas.inverse_depth = cv::Mat::zeros(canvas.image.size(), CV_32F);
   for (const Wall& w : scene.walls)
-    DrawWall(view, w, wall_texture_, options_.wall_m_per_px, &frame.bgr, &ids);
+    DrawWall(view, w, wall_texture_, options_.wall_m_per_px, &canvas);
+  for (const BoxOccluder& b : scene.occluders) DrawBox(view, b, &canvas);
 
-  // People and boxes far to near (painter's algorithm).
-  struct Item {
-    double distance;
-    int person;  // index into scene.people, or -1 - box index
-  };
-  std::vector<Item> items;
+  // People far to near; the depth test against the solids needs no order.
+  std::vector<std::pair<double, std::size_t>> order;
   for (std::size_t i = 0; i < scene.people.size(); ++i) {
     const PersonInstance& p = scene.people[i];
-    items.push_back(
-        {std::hypot(p.x_m - view.centre.x(), p.y_m - view.centre.y()), static_cast<int>(i)});
+    order.emplace_back(std::hypot(p.x_m - view.centre.x(), p.y_m - view.centre.y()), i);
   }
-  for (std::size_t i = 0; i < scene.occluders.size(); ++i) {
-    const BoxOccluder& b = scene.occluders[i];
-    items.push_back(
-        {std::hypot(b.x_m - view.centre.x(), b.y_m - view.centre.y()), -1 - static_cast<int>(i)});
-  }
-  std::stable_sort(items.begin(), items.end(),
-                   [](const Item& a, const Item& b) { return a.distance > b.distance; });
+  std::stable_sort(order.begin(), order.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
 
+  RenderedFrame frame;
   frame.people.resize(scene.people.size());
   std::vector<double> full_area(scene.people.size(), 0.0);
-  for (const Item& item : items) {
-    if (item.person < 0) {
-      DrawBox(view, scene.occluders[static_cast<std::size_t>(-1 - item.person)], &frame.bgr, &ids);
-      continue;
-    }
-    const auto idx = static_cast<std::size_t>(item.person);
+  for (const auto& item : order) {
+    const std::size_t idx = item.second;
     const PersonInstance& p = scene.people[idx];
     const Sprite& sprite = sprites_[static_cast<std::size_t>(p.sprite)];
     frame.people[idx].id = p.id;
     full_area[idx] =
         DrawPerson(view, p, p.mirror ? sprite.rgba_mirrored : sprite.rgba, sprite.fill,
-                   static_cast<std::uint8_t>(1 + idx % 250), &frame.bgr, &ids, &frame.people[idx]);
+                   static_cast<std::uint8_t>(1 + idx % 250), &canvas, &frame.people[idx]);
   }
   for (std::size_t i = 0; i < frame.people.size(); ++i) {
     if (!(full_area[i] > 0.0)) continue;
-    const int visible = cv::countNonZero(ids == static_cast<int>(1 + i % 250));
+    const int visible = cv::countNonZero(canvas.ids == static_cast<int>(1 + i % 250));
     frame.people[i].visible_fraction = std::min(1.0, visible / full_area[i]);
   }
+  frame.bgr = canvas.image;
   if (options_.noise_sigma > 0.0) {
     cv::RNG rng(options_.seed * 0x9E3779B97F4A7C15ULL + frame_index);
     cv::Mat noise(frame.bgr.size(), CV_16SC3);

@@ -1,6 +1,9 @@
 #include "pantilt/sim/scenario.h"
 
+#include <algorithm>
 #include <cmath>
+#include <string>
+#include <utility>
 
 namespace pantilt::sim {
 
@@ -26,6 +29,93 @@ RigSpec::RigSpec() {
   tilt = pan;
   tilt.min_position = -0.5;
   tilt.max_position = 1.0;
+}
+
+bool WorldOccluder::IsValid(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error != nullptr) *error = why;
+    return false;
+  };
+  if (!center_m.allFinite() || !std::isfinite(yaw_rad)) {
+    return fail("center_m and yaw_rad must be finite");
+  }
+  if (!(size_m.x() > 0.0 && size_m.y() > 0.0) || !size_m.allFinite()) {
+    return fail("size_m must be positive");
+  }
+  if (!(height_m > 0.0) || !std::isfinite(height_m)) return fail("height_m must be positive");
+  for (int c : color_rgb) {
+    if (c < 0 || c > 255) return fail("color_rgb values must lie in [0, 255]");
+  }
+  return true;
+}
+
+namespace {
+
+// A world point in the occluder's own frame: origin at its base centre, x along size_m.x().
+Eigen::Vector3d ToOccluderFrame(const WorldOccluder& o, const Eigen::Vector3d& p) {
+  const double c = std::cos(o.yaw_rad), s = std::sin(o.yaw_rad);
+  const double dx = p.x() - o.center_m.x(), dy = p.y() - o.center_m.y();
+  return {c * dx + s * dy, -s * dx + c * dy, p.z()};
+}
+
+// Slab test of the segment a -> b against the axis-aligned box [lo, hi].
+bool SegmentHitsBox(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& lo,
+                    const Eigen::Vector3d& hi) {
+  double t0 = 0.0, t1 = 1.0;
+  const Eigen::Vector3d d = b - a;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(d[k]) < 1e-12) {
+      if (a[k] < lo[k] || a[k] > hi[k]) return false;
+      continue;
+    }
+    double ta = (lo[k] - a[k]) / d[k], tb = (hi[k] - a[k]) / d[k];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool WorldOccluder::Contains(const Eigen::Vector3d& p) const {
+  const Eigen::Vector3d q = ToOccluderFrame(*this, p);
+  return std::abs(q.x()) <= 0.5 * size_m.x() && std::abs(q.y()) <= 0.5 * size_m.y() &&
+         q.z() >= 0.0 && q.z() <= height_m;
+}
+
+bool SightBlocked(const std::vector<WorldOccluder>& occluders, const Eigen::Vector3d& from_m,
+                  const Eigen::Vector3d& to_m) {
+  for (const WorldOccluder& o : occluders) {
+    const Eigen::Vector3d hi(0.5 * o.size_m.x(), 0.5 * o.size_m.y(), o.height_m);
+    const Eigen::Vector3d lo(-hi.x(), -hi.y(), 0.0);
+    if (SegmentHitsBox(ToOccluderFrame(o, from_m), ToOccluderFrame(o, to_m), lo, hi)) return true;
+  }
+  return false;
+}
+
+double HiddenFraction(const std::vector<WorldOccluder>& occluders,
+                      const Eigen::Vector3d& camera_centre_m, const Eigen::Vector2d& person_m,
+                      double height_m) {
+  if (occluders.empty()) return 0.0;
+  constexpr int kColumns = 5, kRows = 9;
+  constexpr double kWidthPerHeight = 0.3;
+  // Like the rendered billboard: the silhouette's width is square to the horizontal sight line.
+  Eigen::Vector3d side(-(person_m.y() - camera_centre_m.y()), person_m.x() - camera_centre_m.x(),
+                       0.0);
+  if (side.norm() < 1e-9) return 0.0;
+  side *= kWidthPerHeight * height_m / side.norm();
+  int hidden = 0;
+  for (int i = 0; i < kColumns; ++i) {
+    for (int j = 0; j < kRows; ++j) {
+      const Eigen::Vector3d p = Eigen::Vector3d(person_m.x(), person_m.y(), 0.0) +
+                                ((i + 0.5) / kColumns - 0.5) * side +
+                                Eigen::Vector3d(0.0, 0.0, (j + 0.5) / kRows * height_m);
+      hidden += SightBlocked(occluders, camera_centre_m, p) ? 1 : 0;
+    }
+  }
+  return hidden / static_cast<double>(kColumns * kRows);
 }
 
 bool Scenario::IsValid(std::string* error) const {
@@ -64,6 +154,13 @@ bool Scenario::IsValid(std::string* error) const {
     if (!other.trajectory.IsValid(&why)) return fail("others: trajectory: " + why);
   }
   if (!sensor.IsValid(&why)) return fail("sensor: " + why);
+  const Eigen::Vector3d camera_start(init.x_m, init.y_m, rig.mount_height_m);
+  for (std::size_t i = 0; i < occluders.size(); ++i) {
+    const std::string which = "world.occluders[" + std::to_string(i) + "]: ";
+    if (!occluders[i].IsValid(&why)) return fail(which + why);
+    // The simulator has no collisions; a camera starting inside a box would see nothing at all.
+    if (occluders[i].Contains(camera_start)) return fail(which + "the robot starts inside it");
+  }
   return true;
 }
 

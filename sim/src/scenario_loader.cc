@@ -1,8 +1,13 @@
 #include "pantilt/sim/scenario_loader.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
+#include <stdexcept>
+
+#include "pantilt/control/estimation/person_height_estimator.h"
 
 namespace pantilt::sim {
 namespace {
@@ -13,6 +18,16 @@ Eigen::Vector2d Point(ConfigSection& s, const std::string& key, const Eigen::Vec
   const std::vector<double> v = s.Numbers(key, {def.x(), def.y()});
   if (v.size() != 2) s.Fail(key, "expected [x, y] in metres");
   return {v[0], v[1]};
+}
+
+// The controllers' height constraint needs the person's centre and head above the camera.
+void RequireAboveCamera(const ConfigSection& s, const std::string& key, double height_m,
+                        double mount_height_m) {
+  try {
+    models::HeightConstraint::FromBody(models::PersonBody{height_m}, mount_height_m);
+  } catch (const std::invalid_argument& e) {
+    s.Fail(key, e.what());
+  }
 }
 
 models::PinholeCamera ReadCamera(ConfigSection s) {
@@ -64,6 +79,13 @@ RigSpec ReadRobot(ConfigSection s) {
   r.pan = ReadMotor(s.Section("pan"), r.pan, true);
   r.tilt = ReadMotor(s.Section("tilt"), r.tilt, true);
   s.RejectUnknownKeys();
+  if (!(r.mount_height_m > 0.0)) s.Fail("mount_height_m", "must be positive");
+  if (!(r.initial.alpha_rad >= r.pan.min_position && r.initial.alpha_rad <= r.pan.max_position)) {
+    init.Fail("pan_rad", "lies outside the pan limits robot.pan.{min_rad, max_rad}");
+  }
+  if (!(r.initial.beta_rad >= r.tilt.min_position && r.initial.beta_rad <= r.tilt.max_position)) {
+    init.Fail("tilt_rad", "lies outside the tilt limits robot.tilt.{min_rad, max_rad}");
+  }
   return r;
 }
 
@@ -98,6 +120,41 @@ PersonSpec ReadPerson(ConfigSection s) {
   return p;
 }
 
+WorldOccluder ReadOccluder(ConfigSection s) {
+  WorldOccluder o;
+  o.center_m = Point(s, "center_m", o.center_m);
+  o.size_m = Point(s, "size_m", o.size_m);
+  o.height_m = s.Number("height_m", o.height_m);
+  o.yaw_rad = s.Number("yaw_rad", o.yaw_rad);
+  const std::vector<double> rgb =
+      s.Numbers("color_rgb", {static_cast<double>(o.color_rgb[0]),
+                              static_cast<double>(o.color_rgb[1]),
+                              static_cast<double>(o.color_rgb[2])});
+  if (rgb.size() != 3) s.Fail("color_rgb", "expected [r, g, b], each 0 to 255");
+  for (int c = 0; c < 3; ++c) {
+    if (!(rgb[c] >= 0.0 && rgb[c] <= 255.0) || rgb[c] != std::floor(rgb[c])) {
+      s.Fail("color_rgb", "expected [r, g, b], each a whole number 0 to 255");
+    }
+    o.color_rgb[c] = static_cast<int>(rgb[c]);
+  }
+  if (!(o.size_m.x() > 0.0 && o.size_m.y() > 0.0)) s.Fail("size_m", "both sides must be positive");
+  if (!(o.height_m > 0.0)) s.Fail("height_m", "must be positive");
+  s.RejectUnknownKeys();
+  return o;
+}
+
+std::vector<WorldOccluder> ReadWorld(ConfigSection s, const RigSpec& rig) {
+  std::vector<WorldOccluder> out;
+  const Eigen::Vector3d camera_start(rig.initial.x_m, rig.initial.y_m, rig.mount_height_m);
+  for (const ConfigSection& o : s.List("occluders")) {
+    out.push_back(ReadOccluder(o));
+    // The simulator has no collisions; a camera starting inside a box would see nothing at all.
+    if (out.back().Contains(camera_start)) o.Fail("center_m", "the robot starts inside it");
+  }
+  s.RejectUnknownKeys();
+  return out;
+}
+
 SensorOptions ReadSensor(ConfigSection s) {
   SensorOptions o;
   const std::string model = s.Choice("model", "ideal", {"ideal", "noisy", "vision"});
@@ -123,6 +180,7 @@ ControllerConfig ReadController(ConfigSection s) {
   c.servo_gains.K3 = servo.Number("K3", c.servo_gains.K3);
   c.pan_deadband_rad = servo.Number("pan_deadband_rad", c.pan_deadband_rad);
   c.pan_to_yaw_gain_per_s = servo.Number("pan_to_yaw_gain_per_s", c.pan_to_yaw_gain_per_s);
+  if (!(c.pan_deadband_rad >= 0.0)) servo.Fail("pan_deadband_rad", "must be >= 0");
   const double gains[] = {c.servo_gains.K1, c.servo_gains.K2, c.servo_gains.K3};
   for (int i = 0; i < 3; ++i) {
     if (!(gains[i] > 0.0)) servo.Fail("K" + std::to_string(i + 1), "gains must be positive");
@@ -140,6 +198,13 @@ ControllerConfig ReadController(ConfigSection s) {
   c.height_prior_std_m = est.Number("height_prior_std_m", c.height_prior_std_m);
   if (!(c.estimation_pixel_std_px > 0.0)) est.Fail("pixel_std_px", "must be positive");
   if (!(c.height_prior_std_m > 0.0)) est.Fail("height_prior_std_m", "must be positive");
+  const control::estimation::PersonHeightEstimator::Options bounds;
+  if (!(c.height_prior_m >= bounds.min_height_m && c.height_prior_m <= bounds.max_height_m)) {
+    std::ostringstream why;
+    why << "must lie within the estimator's search bounds [" << bounds.min_height_m << ", "
+        << bounds.max_height_m << "] m";
+    est.Fail("height_prior_m", why.str());
+  }
   est.RejectUnknownKeys();
   ConfigSection lost = s.Section("lost_target");
   c.lost_policy = lost.Choice("policy", "sweep", {"hold", "sweep"}) == "hold"
@@ -147,6 +212,8 @@ ControllerConfig ReadController(ConfigSection s) {
                       : control::LostTargetPolicy::kSweep;
   c.lost_sweep_rate_radps = lost.Number("sweep_rate_radps", c.lost_sweep_rate_radps);
   c.image_margin_px = lost.Number("image_margin_px", c.image_margin_px);
+  if (!(c.lost_sweep_rate_radps >= 0.0)) lost.Fail("sweep_rate_radps", "must be >= 0");
+  if (!(c.image_margin_px >= 0.0)) lost.Fail("image_margin_px", "must be >= 0");
   lost.RejectUnknownKeys();
   s.RejectUnknownKeys();
   return c;
@@ -199,6 +266,8 @@ MpcConfig ReadMpc(ConfigSection s) {
   if (!o.IsValid(&why)) s.Fail("solver", why);
   if (m.horizon < 1 || m.horizon > 200) s.Fail("horizon", "must be in [1, 200]");
   if (!(m.dt_s > 0.0)) s.Fail("dt_s", "must be positive");
+  if (!(m.fov_margin_u_px >= 0.0)) s.Fail("fov_margin_u_px", "must be >= 0");
+  if (!(m.fov_margin_v_px >= 0.0)) s.Fail("fov_margin_v_px", "must be >= 0");
   return m;
 }
 
@@ -243,24 +312,47 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   s.description = root.Text("description", "");
   s.seed = static_cast<std::uint64_t>(root.Integer("seed", 1));
   s.duration_s = root.Number("duration_s", s.duration_s);
+  if (!(s.duration_s > 0.0)) root.Fail("duration_s", "must be positive");
   ConfigSection rates = root.Section("rates");
   s.physics_hz = rates.Number("physics_hz", s.physics_hz);
   s.control_hz = rates.Number("control_hz", s.control_hz);
   rates.RejectUnknownKeys();
+  if (!(s.physics_hz > 0.0)) rates.Fail("physics_hz", "must be positive");
+  if (!(s.control_hz > 0.0)) rates.Fail("control_hz", "must be positive");
+  const double ratio = s.physics_hz / s.control_hz;
+  if (ratio < 1.0 || std::abs(ratio - std::round(ratio)) > 1e-9) {
+    rates.Fail("physics_hz", "must be a whole multiple of control_hz");
+  }
   s.camera = ReadCamera(root.Section("camera"));
   ConfigSection target = root.Section("target");
   s.H_px = target.Number("H_px", s.H_px);
   target.RejectUnknownKeys();
+  if (!(s.H_px > 0.0)) target.Fail("H_px", "must be positive");
   s.rig = ReadRobot(root.Section("robot"));
-  s.person = ReadPerson(root.Section("person"));
+  ConfigSection person = root.Section("person");
+  s.person = ReadPerson(person);
+  RequireAboveCamera(person, "height_m", s.person.body.height_m, s.rig.mount_height_m);
   for (ConfigSection other : root.List("others")) s.others.push_back(ReadPerson(other));
+  s.occluders = ReadWorld(root.Section("world"), s.rig);
   s.sensor = ReadSensor(root.Section("sensor"));
-  s.controller = ReadController(root.Section("controller"));
-  s.mpc = ReadMpc(root.Section("mpc"));
+  ConfigSection controller = root.Section("controller");
+  s.controller = ReadController(controller);
+  RequireAboveCamera(controller, "assumed_person_height_m", s.controller.assumed_person_height_m,
+                     s.rig.mount_height_m);
+  ConfigSection mpc = root.Section("mpc");
+  s.mpc = ReadMpc(mpc);
+  if (2.0 * s.mpc.fov_margin_u_px >= s.camera.width_px) {
+    mpc.Fail("fov_margin_u_px", "leaves no image: must be below half of camera.width_px");
+  }
+  if (2.0 * s.mpc.fov_margin_v_px >= s.camera.height_px) {
+    mpc.Fail("fov_margin_v_px", "leaves no image: must be below half of camera.height_px");
+  }
   ConfigSection metrics = root.Section("metrics");
   s.settle_s = metrics.Number("settle_s", s.settle_s);
   metrics.RejectUnknownKeys();
+  if (!(s.settle_s >= 0.0)) metrics.Fail("settle_s", "must be >= 0");
   root.RejectUnknownKeys();
+  // Every rule of IsValid was checked above at its key; this only guards rules added later.
   std::string why;
   if (!s.IsValid(&why)) throw ConfigError(source + ": " + why);
   return s;

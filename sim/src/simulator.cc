@@ -107,7 +107,14 @@ void Simulator::UpdateTruth() {
   }
   f.visible = f.in_front && scenario_.camera.Contains(f.image.u_px, f.image.v_px) &&
               scenario_.camera.Contains(f.image.head_u_px, f.image.v2_px);
-  sensor_.Record(f);
+  // The world's occluders hide the person from the ideal and noisy sensors too (the rendered
+  // camera sees them itself); `visible` in the trace stays the geometric in-image flag.
+  const Eigen::Vector3d camera_m =
+      models::CameraCentreInWorld(state_.rig, scenario_.rig.mount_height_m);
+  TrueFeatures seen = f;
+  seen.visible = f.visible && HiddenFraction(scenario_.occluders, camera_m, target.position_m(),
+                                             target.body().height_m) <= kHiddenFractionNoBox;
+  sensor_.Record(seen);
 }
 
 }  // namespace pantilt::sim

@@ -15,13 +15,27 @@
 namespace pantilt::sim {
 namespace {
 
-// A 20 m x 20 m room around the start, so the background has structure to track against.
-perception::WorldScene Room() {
+// A 20 m x 20 m room around the start, so the background has structure to track against, with
+// the scenario's occluders in it.
+perception::WorldScene Room(const Scenario& s) {
   perception::WorldScene scene;
   const double r = 10.0;
   scene.walls = {{-r, -r, r, -r, 2.5}, {r, -r, r, r, 2.5}, {r, r, -r, r, 2.5}, {-r, r, -r, -r, 2.5}};
+  for (const WorldOccluder& o : s.occluders) {
+    perception::BoxOccluder box;
+    box.x_m = o.center_m.x();
+    box.y_m = o.center_m.y();
+    box.size_x_m = o.size_m.x();
+    box.size_y_m = o.size_m.y();
+    box.height_m = o.height_m;
+    box.yaw_rad = o.yaw_rad;
+    box.bgr = cv::Scalar(o.color_rgb[2], o.color_rgb[1], o.color_rgb[0]);
+    scene.occluders.push_back(box);
+  }
   return scene;
 }
+
+PixelBox ToPixelBox(const cv::Rect2d& r) { return {r.x, r.y, r.width, r.height}; }
 
 }  // namespace
 
@@ -29,8 +43,9 @@ struct VisionSensor::Impl {
   Scenario scenario;
   perception::FrameRenderer renderer;
   perception::TrackPipeline pipeline;
-  perception::WorldScene scene = Room();
+  perception::WorldScene scene;
   std::optional<cv::VideoWriter> video;
+  std::function<void(const VisionFrame&)> on_frame;
 
   Impl(const Scenario& s, std::uint64_t seed, const VisionOptions& o)
       : scenario(s),
@@ -40,7 +55,9 @@ struct VisionSensor::Impl {
           r.noise_sigma = 2.0;
           return r;
         }()),
-        pipeline(cv::Size(s.camera.width_px, s.camera.height_px), o.flow_frames) {
+        pipeline(cv::Size(s.camera.width_px, s.camera.height_px), o.flow_frames),
+        scene(Room(s)),
+        on_frame(o.on_frame) {
     if (!o.video_path.empty()) {
       video.emplace(o.video_path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), s.control_hz,
                     cv::Size(s.camera.width_px, s.camera.height_px));
@@ -83,11 +100,27 @@ struct VisionSensor::Impl {
       m.v_px = r.box_px->y + 0.5 * r.box_px->height;
       m.v2_px = r.box_px->y;
     }
+    if (on_frame) Report(frame_index, r, frame);
     if (video) {
       Overlay(frame.bgr, r.box_px, m.score, r.state);
       video->write(frame.bgr);
     }
     return m;
+  }
+
+  void Report(std::uint64_t frame_index, const perception::TrackPipelineResult& r,
+              const perception::RenderedFrame& frame) const {
+    VisionFrame f;
+    f.frame_index = frame_index;
+    f.tracker_state = r.state;
+    f.has_box = r.box_px.has_value();
+    if (r.box_px) f.box = ToPixelBox(*r.box_px);
+    f.score = r.score;
+    const perception::PersonTruth& target = frame.people.front();
+    f.target_in_front = target.in_front;
+    f.target_truth = ToPixelBox(target.box_px);
+    f.target_visible_fraction = target.visible_fraction;
+    on_frame(f);
   }
 };
 

@@ -1,3 +1,4 @@
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -122,11 +123,13 @@ TEST_F(FlowTrackTest, RecoversAfterFullOcclusionWithDetectorConfirmation) {
   EXPECT_GT(RunOcclusion(renderer_, detector.get()), 0) << "the walker was never re-acquired";
 }
 
-TEST_F(FlowTrackTest, LookAlikeCrossingDoesNotStealTrack) {
-  // person_01 (target) walks left to right at 6 m; person_02, same outfit and about the same
-  // image size, crosses just behind at 6.6 m. The outcome of such a crossing hinges on a few
-  // pixels, so it runs from five initial boxes a pixel or two apart and asks for three kept
-  // (measured: 4 of 5 with K = 2, 5 of 5 with K = 0, 0 of 5 without distractor suppression).
+// person_01 (target) walks left to right at 6 m; person_02, same outfit and about the same image
+// size, crosses just behind at 6.6 m. The outcome of such a crossing hinges on a few pixels, so it
+// runs from five initial boxes a pixel or two apart; returns how many kept the target.
+int KeptThroughLookAlikeCrossing(std::uint64_t renderer_seed, const FlowTrackOptions& options) {
+  FrameRendererOptions render_options;
+  render_options.seed = renderer_seed;
+  const FrameRenderer renderer(render_options);
   WorldScene scene = BaseScene();
   scene.people.push_back(Person(1, 0, 6.0, 1.2));
   scene.people.push_back(Person(2, 1, 6.6, -1.6, 1.8));
@@ -137,15 +140,14 @@ TEST_F(FlowTrackTest, LookAlikeCrossingDoesNotStealTrack) {
   for (int k = 0; k <= kFrames; ++k) {
     scene.people[0].y_m = 1.2 - 0.06 * k;
     scene.people[1].y_m = -1.6 + 0.08 * k;
-    frames.push_back(Render(scene, k));
+    frames.push_back(renderer.Render(scene, TestCamera(), TestRig(), kMountHeightM,
+                                     static_cast<std::uint64_t>(k)));
     crossed = crossed || IoU(frames.back().people[0].box_px, frames.back().people[1].box_px) > 0.2;
   }
-  ASSERT_TRUE(crossed) << "the two people must overlap in the image";
+  EXPECT_TRUE(crossed) << "the two people must overlap in the image";
   const PersonTruth& target = frames.back().people[0];
   const PersonTruth& other = frames.back().people[1];
-  ASSERT_LT(IoU(target.box_px, other.box_px), 0.05) << "they must have separated";
-  FlowTrackOptions options;
-  options.flow_frames = 2;
+  EXPECT_LT(IoU(target.box_px, other.box_px), 0.05) << "they must have separated";
   int kept = 0;
   const std::vector<cv::Point2d> offsets = {{0, 0}, {1, 1}, {-1, -1}, {2, 0}, {0, -2}};
   for (const cv::Point2d& offset : offsets) {
@@ -159,7 +161,19 @@ TEST_F(FlowTrackTest, LookAlikeCrossingDoesNotStealTrack) {
         IoU(tracker.box(), target.box_px) > 0.5 && IoU(tracker.box(), other.box_px) < 0.1;
     kept += ok ? 1 : 0;
   }
-  EXPECT_GE(kept, 3) << "kept the target in " << kept << " of " << offsets.size() << " runs";
+  return kept;
+}
+
+TEST_F(FlowTrackTest, LookAlikeCrossingDoesNotStealTrack) {
+  // Measured over renderer seeds 1-10 (5 runs each): K = 2 keeps the target in 49 of 50 runs,
+  // K = 0 in 50 of 50; without coasting through the crossing 38 and 43 of 50 (seed 3: 2 of 5
+  // with K = 2); without distractor suppression, which also finds the peaks coasting needs, 0.
+  FlowTrackOptions options;
+  options.flow_frames = 2;
+  for (const std::uint64_t seed : {std::uint64_t{1}, std::uint64_t{3}}) {
+    const int kept = KeptThroughLookAlikeCrossing(seed, options);
+    EXPECT_GE(kept, 4) << "renderer seed " << seed << ": kept the target in " << kept << " of 5";
+  }
 }
 
 TEST_F(FlowTrackTest, BadInputsThrowClearErrors) {

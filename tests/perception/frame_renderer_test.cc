@@ -1,3 +1,4 @@
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -104,6 +105,43 @@ TEST(FrameRendererTest, VisibleFractionReportsOcclusionAndOutOfView) {
   EXPECT_EQ(frame.people[2].visible_fraction, 0.0);
   EXPECT_FALSE(frame.people[3].in_front);
   EXPECT_EQ(frame.people[3].visible_fraction, 0.0);
+}
+
+// A long panel whose centre lies farther from the camera than the person: drawing far to near by
+// centre would paint the person over it; the depth test hides them.
+TEST(FrameRendererTest, DepthTestHidesAPersonBehindAWidePanelWhateverItsCentre) {
+  const FrameRenderer renderer(FrameRendererOptions{});
+  BoxOccluder panel;
+  panel.x_m = 4.0;
+  panel.y_m = 3.5;  // spans y from -0.5 to 7.5: centre 5.3 m away
+  panel.size_x_m = 0.1;
+  panel.size_y_m = 8.0;
+  panel.height_m = 2.5;
+  WorldScene scene = BaseScene();
+  scene.occluders.push_back(panel);
+  scene.people.push_back(Person(1, 0, 4.6, 0.0));  // 4.6 m away, behind the panel
+  scene.people.push_back(Person(2, 1, 3.5, 0.0));  // in front of it
+  const RenderedFrame frame = renderer.Render(scene, TestCamera(), TestRig(), kMountHeightM);
+  EXPECT_LT(frame.people[0].visible_fraction, 0.02);
+  EXPECT_GT(frame.people[1].visible_fraction, 0.9);
+  // The person in front is drawn over the panel: the pixel at their chest is not the panel's.
+  WorldScene alone = scene;
+  alone.people.clear();
+  const cv::Mat empty = renderer.Render(alone, TestCamera(), TestRig(), kMountHeightM).bgr;
+  const cv::Rect2d b = frame.people[1].box_px;
+  const cv::Point chest(static_cast<int>(b.x + 0.5 * b.width),
+                        static_cast<int>(b.y + 0.35 * b.height));
+  const cv::Vec3d drawn = frame.bgr.at<cv::Vec3b>(chest), behind = empty.at<cv::Vec3b>(chest);
+  EXPECT_GT(cv::norm(drawn - behind), 20.0);
+
+  // The same panel as a box turned by 90 degrees hides exactly the same pixels.
+  WorldScene turned = scene;
+  turned.occluders.back().size_x_m = 8.0;
+  turned.occluders.back().size_y_m = 0.1;
+  turned.occluders.back().yaw_rad = M_PI / 2;
+  const RenderedFrame t = renderer.Render(turned, TestCamera(), TestRig(), kMountHeightM);
+  EXPECT_DOUBLE_EQ(t.people[0].visible_fraction, frame.people[0].visible_fraction);
+  EXPECT_DOUBLE_EQ(t.people[1].visible_fraction, frame.people[1].visible_fraction);
 }
 
 TEST(FrameRendererTest, SkyAboveHorizonGroundBelow) {

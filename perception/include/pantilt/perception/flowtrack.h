@@ -62,6 +62,14 @@ struct FlowTrackOptions {
   // Size learning rate multiplier for 10 frames after a distractor peak was seen.
   double distractor_size_lr_scale = 0.25;
   double distractor_penalty = 20.0;  // score x exp(-penalty x max(0, sim_distractor - sim_target))
+  // Crossing look-alikes: while a distractor peak has been within `crossing_near_widths` target
+  // widths of the target in the last 10 frames, the search centre coasts at the target's flow
+  // velocity from before (the last frame with no distractor near), for at most
+  // `crossing_max_coast_frames`. Two people overlapping mix their flow and the regressed box
+  // spreads over both, so neither tells which of the two carries on the target's motion.
+  double crossing_near_widths = 2.0;
+  int crossing_max_coast_frames = 20;
+  bool coast_crossings = true;
 
   // Appearance gate of S_t: cosine <= floor gives 0, >= full gives 1 (linear between). The
   // NanoTrack softmax alone stays near 0.9 on an occluder's edge; this gate makes S_t fall.
@@ -157,6 +165,10 @@ class FlowTrackPP final {
   std::deque<Memory> memory_;
   int frame_index_ = 0;
   int last_distractor_frame_ = -1000;
+  int last_near_distractor_frame_ = -1000;
+  cv::Point2d clear_velocity_px_;  // target flow per frame, smoothed, while no distractor is near
+  cv::Point2d coast_anchor_px_;    // target centre on the last frame with no distractor near
+  int coast_anchor_frame_ = 0;
   bool failure_state_ = false;
   int failed_frames_ = 0;
   TrackResult last_;

@@ -1,6 +1,7 @@
 // Renders a camera frame of a simple world (textured ground, walls, box occluders, people as
-// RGBA sprite billboards) with exact ground-truth boxes. Deterministic: the same options (seed)
-// and inputs give identical pixels.
+// RGBA sprite billboards) with exact ground-truth boxes. Walls, boxes and people are depth-tested
+// per pixel, so whatever is nearer hides what is behind it whatever their sizes. Deterministic:
+// the same options (seed) and inputs give identical pixels.
 #pragma once
 
 #include <cstdint>
@@ -20,11 +21,13 @@ struct Wall {
   double height_m = 2.5;
 };
 
-// An axis-aligned box standing on the ground, centred at (x, y).
+// A box standing on the ground, centred at (x, y); its size_x side runs along the world X axis
+// turned by yaw_rad (counter-clockwise, about the vertical).
 struct BoxOccluder {
   double x_m = 0.0, y_m = 0.0;
   double size_x_m = 0.5, size_y_m = 0.5, height_m = 1.0;
   cv::Scalar bgr{60, 90, 140};
+  double yaw_rad = 0.0;
 };
 
 // A person standing at (x, y): the sprite is scaled so its feet touch the ground there and its

@@ -2,9 +2,12 @@
 // Every key, its default and its unit are listed in sim/README.md; the defaults live here.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "pantilt/control/command_limiter.h"
 #include "pantilt/control/mpc/mpc_problem.h"
@@ -59,6 +62,33 @@ struct MpcConfig {
   control::mpc::MpcSolverOptions solver;
 };
 
+// A static box standing on the ground (pillar, wall panel, parked crate): the rendered camera
+// draws it, and it hides the person from every sensor model (world.occluders).
+struct WorldOccluder {
+  Eigen::Vector2d center_m{0.0, 0.0};
+  Eigen::Vector2d size_m{0.4, 0.4};  // along its own x and y axes
+  double height_m = 2.0;
+  double yaw_rad = 0.0;  // its x axis, counter-clockwise from world X
+  std::array<int, 3> color_rgb{140, 90, 60};
+
+  bool IsValid(std::string* error) const;
+  bool Contains(const Eigen::Vector3d& p_world_m) const;
+};
+
+// True when the straight segment between the two points passes through any occluder.
+bool SightBlocked(const std::vector<WorldOccluder>& occluders, const Eigen::Vector3d& from_m,
+                  const Eigen::Vector3d& to_m);
+
+// Share of a person's silhouette that the occluders hide from the camera: the silhouette is a
+// rectangle 0.3 x height wide facing the camera, feet at person_m, sampled on a 5 x 9 grid.
+double HiddenFraction(const std::vector<WorldOccluder>& occluders,
+                      const Eigen::Vector3d& camera_centre_m, const Eigen::Vector2d& person_m,
+                      double height_m);
+
+// The ideal and noisy sensors give no box while more than this share is hidden; the rendered
+// camera needs no rule, its tracker sees the pixels.
+constexpr double kHiddenFractionNoBox = 0.5;
+
 struct Scenario {
   std::string name = "unnamed";
   std::string description;
@@ -72,6 +102,7 @@ struct Scenario {
   RigSpec rig;
   PersonSpec person;               // the one followed
   std::vector<PersonSpec> others;  // everyone else in the scene
+  std::vector<WorldOccluder> occluders;  // world.occluders
   SensorOptions sensor;
   ControllerConfig controller;
   MpcConfig mpc;
