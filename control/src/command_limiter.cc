@@ -92,11 +92,8 @@ Command SafeController::Compute(const Observation& obs) {
     wanted = inner_->Compute(obs);
     diagnostics_ = inner_->diagnostics();
     last_seen_e_u_px_ = obs.u_px - camera_.cx_px;
-    last_seen_v2_px_ = obs.v2_px;
-    last_seen_beta_rad_ = obs.beta_rad;
-    have_sighting_ = true;
   } else {
-    wanted = LostTargetCommand(obs);
+    wanted = LostTargetCommand();
     diagnostics_ = Diagnostics{};
     diagnostics_.target_lost = true;
   }
@@ -112,32 +109,12 @@ Command SafeController::Compute(const Observation& obs) {
   return out;
 }
 
-Command SafeController::LostTargetCommand(const Observation& obs) const {
-  Command cmd;  // base stops
-  if (limits_.lost_policy != LostTargetPolicy::kSweep || !have_sighting_) return cmd;
-  const double rate = limits_.lost_sweep_rate_radps;
-  // Search where the person left the image. Lost near the centre (occluded, a dropout), they
-  // reappear where they were: hold. Lost off a side, pan that way; lost with the head above
-  // the top border (walking closer, a tilt swing), tilt up.
-  if (std::abs(last_seen_e_u_px_) >= kSideFraction * camera_.width_px / 2.0) {
-    // Right of centre (e_u > 0) lies clockwise: negative rates.
-    const double pan_rate = last_seen_e_u_px_ > 0.0 ? -rate : rate;
-    const double limit = pan_rate > 0.0 ? limits_.pan_max_rad : limits_.pan_min_rad;
-    // Within a few control periods of the pan limit the pan cannot search further: the base
-    // turns the same way instead (pan and base yaw add up in the image).
-    const bool at_pan_limit =
-        std::isfinite(obs.alpha_rad) &&
-        std::abs(limit - obs.alpha_rad) <= kSweepHandoverPeriods * rate * limits_.control_period_s;
-    (at_pan_limit ? cmd.omega_r_radps : cmd.omega_alpha_radps) = pan_rate;
-  }
-  // Up by half the upper half field of view from where the head was last seen: enough to
-  // bring a head that just left over the top back, not so far that the camera looks at the
-  // ceiling while the base searches.
-  const double tilt_search_rad = 0.5 * std::atan2(camera_.cy_px, camera_.fy_px);
-  const bool head_left_over_top = last_seen_v2_px_ <= kTopFraction * camera_.height_px;
-  if (head_left_over_top && std::isfinite(obs.beta_rad) &&
-      obs.beta_rad < last_seen_beta_rad_ + tilt_search_rad) {
-    cmd.omega_beta_radps = rate;
+Command SafeController::LostTargetCommand() const {
+  Command cmd;  // base and tilt stop
+  if (limits_.lost_policy == LostTargetPolicy::kSweep && last_seen_e_u_px_ != 0.0) {
+    // Person last seen right of centre (e_u > 0) lies clockwise: pan with negative rate.
+    cmd.omega_alpha_radps =
+        last_seen_e_u_px_ > 0.0 ? -limits_.lost_sweep_rate_radps : limits_.lost_sweep_rate_radps;
   }
   return cmd;
 }
@@ -194,9 +171,6 @@ void SafeController::Reset() {
   inner_->Reset();
   last_ = Command{};
   last_seen_e_u_px_ = 0.0;
-  last_seen_v2_px_ = 0.0;
-  last_seen_beta_rad_ = 0.0;
-  have_sighting_ = false;
   diagnostics_ = Diagnostics{};
 }
 

@@ -125,8 +125,7 @@ TEST(CommandLimiter, LostTargetStopsTheBaseAtTheAccelLimitAndSweepsTowardsLastSi
   CommandLimits limits;
   Rig rig = Make(limits);
   rig.inner->next = {0.5, 0.2, 0.0, 0.1};
-  Observation seen = GoodObservation();
-  seen.u_px = 600;  // near the right border: the person left to the right
+  Observation seen = GoodObservation();  // u = 400 > cx: the person is to the right
   Command c;
   for (int i = 0; i < 40; ++i) c = rig.safe->Compute(seen);
   ASSERT_NEAR(c.V_r_mps, 0.5, 1e-12);
@@ -141,53 +140,6 @@ TEST(CommandLimiter, LostTargetStopsTheBaseAtTheAccelLimitAndSweepsTowardsLastSi
   EXPECT_EQ(c.omega_r_radps, 0.0);
   EXPECT_EQ(c.omega_beta_radps, 0.0);
   EXPECT_DOUBLE_EQ(c.omega_alpha_radps, -limits.lost_sweep_rate_radps);  // clockwise
-}
-
-TEST(CommandLimiter, LostTargetSweepHandsOverToTheBaseAtThePanLimit) {
-  CommandLimits limits;
-  Rig rig = Make(limits);
-  Observation seen = GoodObservation();
-  seen.u_px = 600;  // left to the right: sweep clockwise
-  rig.safe->Compute(seen);
-  Observation lost = seen;
-  lost.valid = false;
-  lost.alpha_rad = limits.pan_min_rad + 1e-3;  // the pan has swept to its clockwise limit
-  Command c;
-  for (int i = 0; i < 80; ++i) c = rig.safe->Compute(lost);
-  EXPECT_EQ(c.omega_alpha_radps, 0.0);
-  EXPECT_DOUBLE_EQ(c.omega_r_radps, -limits.lost_sweep_rate_radps);
-  EXPECT_EQ(c.V_r_mps, 0.0);
-  // Far from the limit the pan searches and the base stays still.
-  lost.alpha_rad = 0.0;
-  for (int i = 0; i < 80; ++i) c = rig.safe->Compute(lost);
-  EXPECT_EQ(c.omega_r_radps, 0.0);
-  EXPECT_DOUBLE_EQ(c.omega_alpha_radps, -limits.lost_sweep_rate_radps);
-}
-
-TEST(CommandLimiter, LostNearTheCentreHoldsAndLostOverTheTopTiltsUp) {
-  CommandLimits limits;
-  Rig rig = Make(limits);
-  Observation seen = GoodObservation();  // u = 400: 80 px right of centre, head well inside
-  rig.safe->Compute(seen);
-  Observation lost = seen;
-  lost.valid = false;
-  Command c;
-  for (int i = 0; i < 80; ++i) c = rig.safe->Compute(lost);
-  EXPECT_EQ(c.omega_alpha_radps, 0.0);  // occluded or a dropout: they reappear where they were
-  EXPECT_EQ(c.omega_beta_radps, 0.0);
-
-  seen.v2_px = 20;  // head top at the top border, then gone over it
-  rig.safe->Compute(seen);
-  lost = seen;
-  lost.valid = false;
-  for (int i = 0; i < 80; ++i) c = rig.safe->Compute(lost);
-  EXPECT_EQ(c.omega_alpha_radps, 0.0);
-  EXPECT_DOUBLE_EQ(c.omega_beta_radps, limits.lost_sweep_rate_radps);  // looking up
-  // ... but only by half the upper half field of view (the default camera's is 50 deg).
-  const models::PinholeCamera cam;
-  lost.beta_rad = seen.beta_rad + 0.5 * std::atan2(cam.cy_px, cam.fy_px) + 1e-6;
-  for (int i = 0; i < 80; ++i) c = rig.safe->Compute(lost);
-  EXPECT_EQ(c.omega_beta_radps, 0.0);
 }
 
 TEST(CommandLimiter, HoldPolicyKeepsThePanStill) {

@@ -37,9 +37,7 @@ struct CommandLimits {
   double control_period_s = 0.025;      // the accel limits act per period
   SaturationMode saturation = SaturationMode::kUniform;
   LostTargetPolicy lost_policy = LostTargetPolicy::kSweep;
-  // Pan rate towards the side where the person left the image (at the pan limit the base
-  // turns at it), and tilt rate up when they left over the top.
-  double lost_sweep_rate_radps = 0.3;
+  double lost_sweep_rate_radps = 0.3;   // pan rate towards where the person was last seen
   double image_margin_px = 0.0;         // a box point closer than this to a border counts as out
 
   bool IsValid(std::string* error) const;
@@ -73,12 +71,7 @@ class SafeController final : public Controller {
   const CommandLimits& limits() const { return limits_; }
 
  private:
-  Command LostTargetCommand(const Observation& obs) const;
-  static constexpr double kSweepHandoverPeriods = 4.0;
-  // A sighting this far out from the centre (fraction of the half width) counts as lost off
-  // that side; a head top in this top fraction of the image, as lost over the top.
-  static constexpr double kSideFraction = 0.5;
-  static constexpr double kTopFraction = 0.2;
+  Command LostTargetCommand() const;
   Command LimitRatesAndAccelerations(const Command& cmd) const;
   Command LimitPositions(const Command& cmd, const Observation& obs) const;
 
@@ -87,9 +80,6 @@ class SafeController final : public Controller {
   models::PinholeCamera camera_;
   Command last_;
   double last_seen_e_u_px_ = 0.0;
-  double last_seen_v2_px_ = 0.0;  // head top row at the last sighting
-  double last_seen_beta_rad_ = 0.0;
-  bool have_sighting_ = false;
   Diagnostics diagnostics_;
 };
 
