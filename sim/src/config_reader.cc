@@ -4,8 +4,19 @@
 #include <fstream>
 #include <sstream>
 
+#include <yaml-cpp/depthguard.h>
+
 namespace pantilt::sim {
 namespace {
+
+// yaml-cpp rejects nesting deeper than its depth guard (so its recursive parser cannot exhaust
+// the stack) with the bare message "bad file"; say what is wrong instead.
+std::string Why(const YAML::Exception& e) {
+  if (const auto* deep = dynamic_cast<const YAML::DeepRecursion*>(&e)) {
+    return "nested too deep (yaml-cpp stops at depth " + std::to_string(deep->depth()) + ")";
+  }
+  return e.msg;
+}
 
 std::vector<std::string> SplitDots(const std::string& key) {
   std::vector<std::string> parts;
@@ -25,7 +36,7 @@ void ApplyOverride(YAML::Node& root, const std::string& assignment) {
   try {
     value = YAML::Load(assignment.substr(eq + 1));
   } catch (const YAML::Exception& e) {
-    throw ConfigError("--set " + assignment + ": value is not YAML: " + e.msg);
+    throw ConfigError("--set " + assignment + ": value is not YAML: " + Why(e));
   }
   // yaml-cpp nodes are handles: walk with fresh handles, never by re-assigning one.
   std::vector<YAML::Node> chain{root};
@@ -36,6 +47,7 @@ void ApplyOverride(YAML::Node& root, const std::string& assignment) {
     }
     chain.push_back(next);
   }
+  // cppcheck-suppress unreadVariable ; the node is a handle: this writes into root's tree
   chain.back()[parts.back()] = value;
 }
 
@@ -43,19 +55,23 @@ YAML::Node ParseWithLine(const std::string& text, const std::string& name) {
   try {
     YAML::Node root = YAML::Load(text);
     if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-    if (!root.IsMap()) throw ConfigError(name + ": the top level must be a mapping of keys");
+    if (!root.IsMap()) {
+      throw ConfigError(name + ":" + std::to_string(root.Mark().line + 1) +
+                        ": the top level must be a mapping of keys");
+    }
     return root;
   } catch (const YAML::Exception& e) {
     throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " +
-                      e.msg);
+                      Why(e));
   }
 }
 
 }  // namespace
 
-ConfigSection::ConfigSection(YAML::Node node, std::string path,
+// yaml-cpp's Node has no move constructor: it is a handle, copied once here.
+ConfigSection::ConfigSection(const YAML::Node& node, std::string path,
                              std::shared_ptr<const Source> source)
-    : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {}
+    : node_(node), path_(std::move(path)), source_(std::move(source)) {}
 
 ConfigSection ConfigSection::LoadFile(const std::string& path,
                                       const std::vector<std::string>& overrides) {
@@ -145,7 +161,7 @@ std::string ConfigSection::Text(const std::string& key, const std::string& defau
 
 std::string ConfigSection::Choice(const std::string& key, const std::string& default_value,
                                   std::initializer_list<const char*> allowed) {
-  const std::string value = Text(key, default_value);
+  std::string value = Text(key, default_value);  // not const: the return moves it
   std::string options;
   for (const char* a : allowed) {
     if (value == a) return value;
@@ -226,7 +242,13 @@ std::vector<ConfigSection> ConfigSection::List(const std::string& key) {
 void ConfigSection::RejectUnknownKeys() const {
   if (!node_.IsMap()) return;
   for (const auto& kv : node_) {
-    const std::string key = kv.first.as<std::string>();
+    // A list, section or null as a key ("? [a, b]: 1") can name no setting; as<std::string>
+    // would throw yaml-cpp's own error, without the file's name.
+    if (!kv.first.IsScalar()) {
+      throw ConfigError(LineOf(kv.first) + ": key '" + (path_.empty() ? "(top level)" : path_) +
+                        "': keys must be plain names, not lists, sections or null");
+    }
+    const std::string key = kv.first.Scalar();
     if (used_.count(key) == 0) {
       throw ConfigError(LineOf(kv.first) + ": unknown key '" + Dotted(key) + "'");
     }

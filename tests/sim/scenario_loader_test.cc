@@ -108,5 +108,50 @@ TEST(ScenarioLoader, AssumedHeightDrivesTheControllerLambdas) {
   EXPECT_NEAR(model.height.lambda2_per_m, 1.0 / 1.1, 1e-12);
 }
 
+// Found by tests/fuzz/scenario_loader_fuzz: rules spanning sections were reported as
+// "test.yaml: why", without a line or a key.
+TEST(ScenarioLoader, CrossSectionRulesNameLineAndKey) {
+  const std::string duration = ErrorOf("name: x\nduration_s: -1\n");
+  EXPECT_THAT(duration, HasSubstr("test.yaml:2: key 'duration_s'"));
+  EXPECT_THAT(ErrorOf("rates:\n  physics_hz: 1000\n  control_hz: 30\n"),
+              HasSubstr("test.yaml:2: key 'rates.physics_hz'"));
+  EXPECT_THAT(ErrorOf("person:\n  height_m: 1.2\n"),
+              HasSubstr("test.yaml:2: key 'person.height_m'"));
+  EXPECT_THAT(ErrorOf("robot:\n  initial: {pan_rad: 3}\n"),
+              HasSubstr("test.yaml:2: key 'robot.initial.pan_rad'"));
+  EXPECT_THAT(ErrorOf("metrics: {settle_s: -1}\n"), HasSubstr("key 'metrics.settle_s'"));
+}
+
+// Found by tests/fuzz/scenario_loader_fuzz: these loaded, then building a controller threw
+// std::invalid_argument without naming the file.
+TEST(ScenarioLoader, ValuesTheControllersRejectFailAtTheirKey) {
+  EXPECT_THAT(ErrorOf("controller:\n  lost_target: {sweep_rate_radps: -1}\n"),
+              HasSubstr("test.yaml:2: key 'controller.lost_target.sweep_rate_radps'"));
+  EXPECT_THAT(ErrorOf("controller:\n  lost_target: {image_margin_px: -1}\n"),
+              HasSubstr("key 'controller.lost_target.image_margin_px'"));
+  EXPECT_THAT(ErrorOf("controller:\n  servo: {pan_deadband_rad: -0.1}\n"),
+              HasSubstr("key 'controller.servo.pan_deadband_rad'"));
+  EXPECT_THAT(ErrorOf("controller:\n  estimation: {height_prior_m: 3}\n"),
+              HasSubstr("key 'controller.estimation.height_prior_m'"));
+  EXPECT_THAT(ErrorOf("mpc: {fov_margin_u_px: -1}\n"), HasSubstr("key 'mpc.fov_margin_u_px'"));
+  EXPECT_THAT(ErrorOf("mpc: {fov_margin_v_px: 240}\n"), HasSubstr("leaves no image"));
+}
+
+// Found by tests/fuzz/scenario_loader_fuzz: a list as a key escaped as yaml-cpp's own
+// BadConversion, and a top level that is not a mapping had no line.
+TEST(ScenarioLoader, MalformedStructureNamesTheLine) {
+  EXPECT_THAT(ErrorOf("name: x\n? [a, b]\n: 1\n"), HasSubstr("test.yaml:2: key '(top level)'"));
+  EXPECT_THAT(ErrorOf("camera:\n  ~: 3\n"), HasSubstr("key 'camera': keys must be plain names"));
+  EXPECT_THAT(ErrorOf("- a\n- b\n"), HasSubstr("test.yaml:1: the top level must be a mapping"));
+}
+
+TEST(ScenarioLoader, DeepNestingIsASyntaxErrorNotACrash) {
+  const std::string deep = "a: " + std::string(100000, '[') + std::string(100000, ']') + "\n";
+  const std::string err = ErrorOf(deep);
+  EXPECT_THAT(err, HasSubstr("test.yaml:1: YAML syntax error: nested too deep"));
+  EXPECT_THAT(ErrorOf("name: x\n", {"camera.fx_px=" + std::string(1000, '[')}),
+              HasSubstr("nested too deep"));
+}
+
 }  // namespace
 }  // namespace pantilt::sim

@@ -1,7 +1,7 @@
 // libFuzzer target: arbitrary bytes through the packet parser (in fuzzer-chosen chunk sizes),
 // and every packet it accepts through the emulated servos. Invariants: no crash or sanitizer
 // report, bounded buffering, and an accepted packet re-encodes to bytes that parse back to it.
-// Not part of ctest; see drivers/README.md for the bounded run.
+// Built and run by scripts/fuzz.sh; tests/fuzz/README.md.
 #include <cstdint>
 #include <cstdlib>
 

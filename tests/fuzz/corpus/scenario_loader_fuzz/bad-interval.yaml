@@ -1,0 +1,2 @@
+sensor:
+  occlusions_s: [[3, 1], [1, 2]]

@@ -1,0 +1,2 @@
+name: x
+camera: {fx_px: 3

@@ -1,0 +1,3 @@
+duration_s: 10
+person:
+  height_m: tall
