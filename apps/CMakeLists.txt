@@ -35,4 +35,5 @@ foreach(script plot_follow.py plot_compare.py plot_tune.py)
 endforeach()
 
 add_subdirectory(dxl)
+add_subdirectory(faults)
 add_subdirectory(perception)

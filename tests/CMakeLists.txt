@@ -18,3 +18,8 @@ add_subdirectory(drivers)
 add_subdirectory(perception)
 add_subdirectory(estimation)
 add_subdirectory(apps)
+add_subdirectory(faults)
+# libFuzzer targets need Clang; a GCC build never sees them.
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  add_subdirectory(fuzz)
+endif()

@@ -72,7 +72,7 @@ Status DxlBus::Receive(uint8_t id, size_t expected_params, double timeout_s, Rep
       return Status::Ok();
     }
     const double left_s = std::chrono::duration<double>(deadline - Clock::now()).count();
-    if (left_s <= 0.0) break;
+    if (left_s <= 0.0 || transport_->Quiet()) break;
     dxl::Bytes bytes;
     Status status = transport_->Read(left_s, &bytes);
     if (!status.ok()) return status;

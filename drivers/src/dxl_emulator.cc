@@ -12,6 +12,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "errno_text.h"
+
 namespace pantilt::drivers {
 namespace {
 
@@ -208,10 +210,14 @@ bool DxlEmulator::Options::IsValid(std::string* error) const {
   if (!(f.corrupt_byte_rate >= 0.0 && f.corrupt_byte_rate <= 1.0)) return fail("corrupt rate must be in [0, 1]");
   if (!(f.drop_reply_rate >= 0.0 && f.drop_reply_rate <= 1.0)) return fail("drop rate must be in [0, 1]");
   if (!(f.reply_delay_s >= 0.0)) return fail("reply delay must be >= 0");
+  if (!(f.request_corrupt_byte_rate >= 0.0 && f.request_corrupt_byte_rate <= 1.0)) {
+    return fail("request corrupt rate must be in [0, 1]");
+  }
   return true;
 }
 
-DxlEmulator::DxlEmulator(const Options& options) : options_(options), rng_(options.seed) {
+DxlEmulator::DxlEmulator(const Options& options)
+    : options_(options), rng_(options.seed), request_rng_(options.seed ^ 0x9E3779B9u) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument("dxl emulator: " + error);
   for (const ServoConfig& config : options_.servos) {
@@ -415,7 +421,7 @@ Status DxlEmulator::Start() {
   master_fd_ = posix_openpt(O_RDWR | O_NOCTTY);
   if (master_fd_ < 0 || grantpt(master_fd_) != 0 || unlockpt(master_fd_) != 0) {
     ClosePty();
-    return {ErrorKind::kPortLost, std::string("posix_openpt: ") + std::strerror(errno)};
+    return {ErrorKind::kPortLost, "posix_openpt: " + internal::ErrnoText(errno)};
   }
   char name[128];
   if (ptsname_r(master_fd_, name, sizeof(name)) != 0) {
@@ -499,6 +505,7 @@ void DxlEmulator::IoLoop() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       counters_.bytes_received += static_cast<size_t>(n);
+      CorruptRequestLocked(buffer, static_cast<size_t>(n));
     }
     parser.Feed(buffer, static_cast<size_t>(n));
     dxl::Packet packet;
@@ -514,6 +521,20 @@ void DxlEmulator::IoLoop() {
       const auto due = WireDue(packet, reply.size(), &wire_busy_until);
       if (!reply.empty()) SendReply(reply, due);
     }
+    std::lock_guard<std::mutex> lock(mutex_);
+    counters_.bytes_handled += static_cast<size_t>(n);
+  }
+}
+
+void DxlEmulator::CorruptRequestLocked(uint8_t* bytes, size_t n) {
+  const double rate = options_.faults.request_corrupt_byte_rate;
+  if (rate <= 0.0) return;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<int> flip(1, 255);
+  for (size_t i = 0; i < n; ++i) {
+    if (unit(request_rng_) >= rate) continue;
+    bytes[i] = static_cast<uint8_t>(bytes[i] ^ flip(request_rng_));
+    ++counters_.request_bytes_corrupted;
   }
 }
 
@@ -532,7 +553,9 @@ void DxlEmulator::SendReply(const dxl::Bytes& reply, std::chrono::steady_clock::
     if (f.corrupt_byte_rate > 0.0) {
       std::uniform_int_distribution<int> flip(1, 255);
       for (uint8_t& b : bytes) {
-        if (unit(rng_) < f.corrupt_byte_rate) b = static_cast<uint8_t>(b ^ flip(rng_));
+        if (unit(rng_) >= f.corrupt_byte_rate) continue;
+        b = static_cast<uint8_t>(b ^ flip(rng_));
+        ++counters_.reply_bytes_corrupted;
       }
     }
     delay_s = f.reply_delay_s;

@@ -55,12 +55,25 @@ Status DxlJointGroup::WriteChecked(const DxlJoint& joint, uint16_t address, uint
 
 Status DxlJointGroup::ArmBusWatchdog(double t_s) {
   for (const DxlJoint& joint : joints_) {
-    // Writing 0 first clears a tripped watchdog (-1); only then does a new period take.
-    Status status = Check(bus_->WriteValue(joint.id, xs::kBusWatchdog, 1, 0));
-    if (status.ok()) status = Check(bus_->WriteValue(joint.id, xs::kBusWatchdog, 1, bus_watchdog_units_));
+    // Read first: a watchdog already running at the period is left alone, so that re-arming
+    // over a lossy bus does not leave servos with their watchdog off. A tripped one (-1) needs
+    // 0 first; only then does a new period take. The period goes out even when the clear's
+    // reply was lost: the clear itself may have arrived.
+    int32_t value = 0;
+    Status status = Check(bus_->ReadValue(joint.id, xs::kBusWatchdog, 1, &value));
     if (!status.ok()) return status;
+    if (value == bus_watchdog_units_) continue;
+    Status cleared = Status::Ok();
+    if (value == xs::kBusWatchdogTripped) {
+      cleared = Check(bus_->WriteValue(joint.id, xs::kBusWatchdog, 1, 0));
+      if (cleared.kind() == ErrorKind::kPortLost) return cleared;
+    }
+    const Status set = Check(bus_->WriteValue(joint.id, xs::kBusWatchdog, 1, bus_watchdog_units_));
+    if (!cleared.ok()) return cleared;
+    if (!set.ok()) return set;
   }
   last_bus_t_s_ = t_s;
+  rearm_ = false;
   return Status::Ok();
 }
 
@@ -106,17 +119,21 @@ Status DxlJointGroup::WriteGoals(double t_s, uint16_t address, uint16_t size,
                                  const std::vector<dxl::Bytes>& data) {
   if (!latched_.ok()) return latched_;
   // A pause longer than the Bus Watchdog period may have tripped it, and a tripped servo
-  // refuses goals silently under SYNC_WRITE: re-arm first.
+  // refuses goals silently under SYNC_WRITE: re-arm first. Only a reply proves the servos heard
+  // the host; a SYNC_WRITE sent proves nothing (packets lost on the wire trip the watchdog
+  // unseen), so the pause is measured from the last confirmed contact.
   // The goals go out even when re-arming failed: a tripped servo refuses them, a servo that
   // did not trip takes them, and a stop must not wait for a healthy bus.
   Status armed = Status::Ok();
-  if (t_s - last_bus_t_s_ > bus_watchdog_units_ * xs::kBusWatchdogUnit_s) armed = ArmBusWatchdog(t_s);
+  if (rearm_ || t_s - last_bus_t_s_ > bus_watchdog_units_ * xs::kBusWatchdogUnit_s) {
+    armed = ArmBusWatchdog(t_s);
+  }
   if (armed.kind() == ErrorKind::kPortLost) return armed;
+  // Until re-arming succeeds, the next write tries again.
+  rearm_ = !armed.ok();
   std::vector<dxl::SyncWriteItem> items;
   for (size_t i = 0; i < joints_.size(); ++i) items.push_back({joints_[i].id, data[i]});
   Status status = Check(bus_->SyncWrite(address, size, items));
-  // Until re-arming succeeds, the next write tries again.
-  if (status.ok() && armed.ok()) last_bus_t_s_ = t_s;
   return status.ok() ? armed : status;
 }
 
@@ -146,6 +163,9 @@ Status DxlJointGroup::ReadStates(double t_s, std::vector<DxlReading>* readings) 
     if (dxl::HasAlert(replies[i].error) && !hw_fault_[i]) return LatchHardwareError(i);
   }
   if (!status.ok()) return status;
+  // Replies again after a silence longer than the watchdog period: the servos may have tripped
+  // meanwhile, so the next goal re-arms first.
+  if (t_s - last_bus_t_s_ > bus_watchdog_units_ * xs::kBusWatchdogUnit_s) rearm_ = true;
   last_bus_t_s_ = t_s;
   readings->resize(joints_.size());
   for (size_t i = 0; i < joints_.size(); ++i) {

@@ -54,7 +54,8 @@ class DxlJointGroup final {
   std::vector<bool> hw_fault_;
   bool torque_on_ = false;
   bool configured_ = false;
-  double last_bus_t_s_ = 0.0;
+  double last_bus_t_s_ = 0.0;  // last contact a reply confirmed
+  bool rearm_ = false;         // the servos may have gone a watchdog period unheard
 };
 
 }  // namespace pantilt::drivers::internal

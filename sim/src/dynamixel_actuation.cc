@@ -1,6 +1,7 @@
 // Hardware in the loop: the simulator's commands and readings go through the Dynamixel drivers
 // over a serial port, to an emulated X-series bus in-process (virtual time, deterministic) or to
 // an external bus.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <thread>
@@ -12,6 +13,7 @@
 #include "pantilt/drivers/dynamixel.h"
 #include "pantilt/drivers/transport.h"
 #include "pantilt/sim/actuation.h"
+#include "pantilt/sim/emulated_bus.h"
 
 namespace pantilt::sim {
 namespace {
@@ -63,22 +65,137 @@ drivers::DxlEmulator::Options EmulatorOptions(const Scenario& s, double physics_
   return o;
 }
 
+// The drivers' end of the in-process bus: the pty, made exact for virtual time. The emulator
+// counts the bytes it has handled and sent, so once it has answered everything the drivers wrote
+// and they have read everything it sent, the link is Quiet(): a dropped or corrupted reply then
+// costs no wall time, and whether a reply counts as lost does not depend on the host's load.
+// It also decodes every register write the drivers send, before any fault can touch it.
+class EmulatorLink final : public drivers::Transport {
+ public:
+  EmulatorLink(drivers::DxlEmulator* emulator, int baud_bps)
+      : emulator_(emulator), port_({emulator->port_path(), baud_bps}) {}
+
+  drivers::Status Open() override { return port_.Open(); }
+  void Close() override { port_.Close(); }
+  bool is_open() const override { return port_.is_open(); }
+  int baud_bps() const override { return port_.baud_bps(); }
+
+  drivers::Status Write(const drivers::dxl::Bytes& bytes) override {
+    drivers::Status status = port_.Write(bytes);
+    if (!status.ok()) return status;
+    written_ += bytes.size();
+    Decode(bytes);
+    return status;
+  }
+  // Waits until the emulator has answered everything (or dropped it) and returns it all at once,
+  // whatever the wall clock says: in virtual time the bus takes no time, so a reply that was sent
+  // is a reply received, and whether one counts as lost never depends on the host's load. (A
+  // reply later than the bus timeout is the drivers' pty tests' business, not modelled here.)
+  // The guard only bounds a hang.
+  drivers::Status Read(double timeout_s, drivers::dxl::Bytes* out) override {
+    const size_t before = out->size();
+    drivers::Status status = Drain(out);
+    if (status.ok() && out->size() == before && !emulator_->running()) {
+      return port_.Read(timeout_s, out);  // the port itself reports the loss
+    }
+    return status;
+  }
+  // Discards everything the emulator still had to say about earlier requests, bytes still in
+  // flight included (on a real bus they would be in before the next request): otherwise whether
+  // a stale reply is flushed or taken as the next answer would depend on the host's load.
+  // Reading them, rather than tcflush, keeps the byte count exact. Also the sync point before
+  // virtual time moves: a request the emulator had not handled yet (the drivers took an earlier,
+  // stale reply as their answer) is handled now, not at a time that depends on the threads' race.
+  void FlushInput() override {
+    drivers::dxl::Bytes stale;
+    Drain(&stale);
+  }
+  bool Quiet() const override {
+    if (!emulator_->running()) return false;  // let the port itself report the loss
+    const drivers::DxlEmulator::Counters c = emulator_->counters();
+    return c.bytes_handled == written_ && c.bytes_sent == read_;
+  }
+
+  const std::vector<drivers::DxlEmulator::GoalRecord>& written_fields() const { return fields_; }
+  std::size_t packets_written() const { return packets_; }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  drivers::Status Drain(drivers::dxl::Bytes* out) {
+    constexpr double kSlice_s = 0.001, kGuard_s = 5.0;
+    const auto guard = Clock::now() + std::chrono::duration<double>(kGuard_s);
+    while (emulator_->running() && !Quiet() && Clock::now() < guard) {
+      const size_t before = out->size();
+      drivers::Status status = port_.Read(kSlice_s, out);
+      read_ += out->size() - before;
+      if (!status.ok()) return status;
+    }
+    return drivers::Status::Ok();
+  }
+
+  void Decode(const drivers::dxl::Bytes& bytes) {
+    namespace dxl = drivers::dxl;
+    parser_.Feed(bytes.data(), bytes.size());
+    dxl::Packet packet;
+    dxl::PacketParser::Event event;
+    while ((event = parser_.Next(&packet)) != dxl::PacketParser::Event::kNeedMore) {
+      if (event != dxl::PacketParser::Event::kPacket) continue;
+      ++packets_;
+      const dxl::Bytes& p = packet.params;
+      if (packet.instruction == dxl::Instruction::kWrite && p.size() > 2) {
+        Record(packet.id, static_cast<std::uint16_t>(dxl::ReadLe(&p[0], 2)), &p[2], p.size() - 2);
+      } else if (packet.instruction == dxl::Instruction::kSyncWrite && p.size() >= 4) {
+        const auto address = static_cast<std::uint16_t>(dxl::ReadLe(&p[0], 2));
+        const size_t size = dxl::ReadLe(&p[2], 2);
+        for (size_t at = 4; at + 1 + size <= p.size(); at += 1 + size) {
+          Record(p[at], address, &p[at + 1], size);
+        }
+      }
+    }
+  }
+  void Record(std::uint8_t id, std::uint16_t address, const std::uint8_t* data, size_t size) {
+    namespace xs = drivers::xseries;
+    const double t_s = emulator_->time_s();
+    for (size_t offset = 0; offset < size;) {
+      const auto field = xs::FieldAt(static_cast<std::uint16_t>(address + offset));
+      if (!field || offset + field->size > size) return;
+      const std::uint32_t raw = drivers::dxl::ReadLe(data + offset, field->size);
+      const std::int32_t value = xs::IsSigned(*field) ? drivers::dxl::SignExtend(raw, field->size)
+                                                      : static_cast<std::int32_t>(raw);
+      fields_.push_back({t_s, id, field->address, value});
+      offset += field->size;
+    }
+  }
+
+  drivers::DxlEmulator* emulator_;
+  drivers::SerialPort port_;
+  size_t written_ = 0, read_ = 0, packets_ = 0;
+  drivers::dxl::PacketParser parser_;
+  std::vector<drivers::DxlEmulator::GoalRecord> fields_;
+};
+
 void Check(const drivers::Status& status, const char* what) {
   if (!status.ok()) throw std::runtime_error(std::string("dynamixel ") + what + ": " + status.message());
 }
 
-class DynamixelActuation final : public Actuation {
+class DynamixelActuation final : public Actuation, public EmulatedBus {
  public:
   DynamixelActuation(const Scenario& s, const DynamixelActuationOptions& options)
       : external_(!options.port.empty()) {
     const double physics_dt_s = 1.0 / s.physics_hz;
-    std::string path = options.port;
-    if (!external_) {
-      emulator_ = std::make_unique<drivers::DxlEmulator>(EmulatorOptions(s, physics_dt_s));
+    if (external_) {
+      port_ = std::make_unique<drivers::SerialPort>(
+          drivers::SerialPort::Options{options.port, options.baud_bps});
+    } else {
+      drivers::DxlEmulator::Options emulator_options = EmulatorOptions(s, physics_dt_s);
+      emulator_options.seed = options.emulator_seed;
+      emulator_ = std::make_unique<drivers::DxlEmulator>(emulator_options);
       Check(emulator_->Start(), "emulator start");
-      path = emulator_->port_path();
+      auto link = std::make_unique<EmulatorLink>(emulator_.get(), options.baud_bps);
+      link_ = link.get();
+      port_ = std::move(link);
     }
-    port_ = std::make_unique<drivers::SerialPort>(drivers::SerialPort::Options{path, options.baud_bps});
     Check(port_->Open(), "open port");
     drivers::DxlBus::Options bus_options;
     bus_options.timeout_margin_s = 0.2;  // the emulator thread may be descheduled on a busy host
@@ -91,6 +208,7 @@ class DynamixelActuation final : public Actuation {
     head.limits.pan = JointLimitsOf(s.rig.pan);
     head.limits.tilt = JointLimitsOf(s.rig.tilt);
     head.safety.command_timeout_s = std::max(0.1, 4.0 / s.control_hz);
+    blind_after_s_ = head.safety.command_timeout_s;
     head_ = std::make_unique<drivers::DynamixelPanTilt>(bus_.get(), head);
     drivers::DynamixelBase::Options base;
     base.left_id = kLeftId;
@@ -107,19 +225,24 @@ class DynamixelActuation final : public Actuation {
 
   void Command(double t_s, const control::Command& c) override {
     // A refused command (a latched fault) leaves the motors stopped by the driver; the run goes
-    // on so the trace shows what happened.
-    head_->CommandRates(t_s, c.omega_alpha_radps, c.omega_beta_radps);
-    base_->CommandVelocity(t_s, c.V_r_mps, c.omega_r_radps);
+    // on so the trace shows what happened. The other driver stops too: a robot whose head
+    // latched a hardware error must not drive on, nor one whose bus went deaf (without readings
+    // neither an Alert nor the odometry can be seen).
+    const bool blind = t_s - std::min(head_read_ok_t_s_, base_read_ok_t_s_) > blind_after_s_;
+    const bool stop = blind || !head_->status().ok() || !base_->status().ok();
+    const control::Command go = stop ? control::Command{} : c;
+    head_->CommandRates(t_s, go.omega_alpha_radps, go.omega_beta_radps);
+    base_->CommandVelocity(t_s, go.V_r_mps, go.omega_r_radps);
     // SYNC_WRITE has no reply: one read makes sure the emulator applied it before time moves.
     drivers::PanTiltState handshake;
-    head_->Read(t_s, &handshake);
+    ReadHead(t_s, &handshake);
   }
 
   ActuatorReadings Read(double t_s) override {
     drivers::PanTiltState h;
     drivers::BaseState b;
-    head_->Read(t_s, &h);
-    base_->Read(t_s, &b);
+    ReadHead(t_s, &h);
+    if (base_->Read(t_s, &b).ok()) base_read_ok_t_s_ = t_s;
     ActuatorReadings r;
     r.alpha_rad = h.pan_rad;
     r.beta_rad = h.tilt_rad;
@@ -143,6 +266,7 @@ class DynamixelActuation final : public Actuation {
                                                    std::chrono::duration<double>(t_s + dt_s)));
       return {last_.base_speed_mps, last_.base_yaw_rate_radps, last_.alpha_rad, last_.beta_rad};
     }
+    link_->FlushInput();
     emulator_->AdvanceTime(dt_s);
     const drivers::BaseGeometry& g = base_->geometry();
     // Servo 3 drives the left wheel forward, servo 4 (mirrored) the right wheel backward.
@@ -160,16 +284,33 @@ class DynamixelActuation final : public Actuation {
 
   std::string name() const override { return external_ ? "dynamixel-port" : "dynamixel-emulated"; }
 
+  EmulatedBus* emulated_bus() override { return emulator_ ? this : nullptr; }
+  drivers::DxlEmulator& emulator() override { return *emulator_; }
+  const std::vector<drivers::DxlEmulator::GoalRecord>& written_fields() const override {
+    return link_->written_fields();
+  }
+  std::size_t packets_written() const override { return link_->packets_written(); }
+  const drivers::DxlBus::Counters& bus_counters() const override { return bus_->counters(); }
+  drivers::Status head_status() const override { return head_->status(); }
+  drivers::Status base_status() const override { return base_->status(); }
+
  private:
+  void ReadHead(double t_s, drivers::PanTiltState* state) {
+    if (head_->Read(t_s, state).ok()) head_read_ok_t_s_ = t_s;
+  }
+
   using Clock = std::chrono::steady_clock;
   bool external_;
   Clock::time_point started_ = Clock::now();
   std::unique_ptr<drivers::DxlEmulator> emulator_;
-  std::unique_ptr<drivers::SerialPort> port_;
+  EmulatorLink* link_ = nullptr;  // port_ when the bus is emulated
+  std::unique_ptr<drivers::Transport> port_;
   std::unique_ptr<drivers::DxlBus> bus_;
   std::unique_ptr<drivers::DynamixelPanTilt> head_;
   std::unique_ptr<drivers::DynamixelBase> base_;
   ActuatorReadings last_;
+  double blind_after_s_ = 0.1;
+  double head_read_ok_t_s_ = 0.0, base_read_ok_t_s_ = 0.0;
 };
 
 }  // namespace

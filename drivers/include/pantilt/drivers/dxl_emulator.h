@@ -41,6 +41,9 @@ class DxlEmulator final {
     double corrupt_byte_rate = 0.0;  // probability that a reply byte is flipped
     double drop_reply_rate = 0.0;    // probability that a reply is not sent
     double reply_delay_s = 0.0;      // wall-clock delay before each reply
+    // Probability that a byte the host sent is flipped before the servos parse it (noise on
+    // the bus hits both directions); the CRC is all that stands between it and a servo.
+    double request_corrupt_byte_rate = 0.0;
   };
   struct Options {
     std::vector<ServoConfig> servos;
@@ -67,6 +70,10 @@ class DxlEmulator final {
     size_t packets = 0, replies_sent = 0, replies_dropped = 0, parse_errors = 0;
     size_t bytes_received = 0, bytes_sent = 0;  // over the pty
     size_t goals_not_recorded = 0;
+    // Received bytes whose packets have been handled and answered (or dropped): when it equals
+    // what the host wrote, the emulator has nothing more to say about them.
+    size_t bytes_handled = 0;
+    size_t request_bytes_corrupted = 0, reply_bytes_corrupted = 0;  // by the faults
   };
 
   explicit DxlEmulator(const Options& options);  // throws std::invalid_argument
@@ -109,6 +116,7 @@ class DxlEmulator final {
   void StepLocked(double dt_s);
   void IoLoop();
   void SendReply(const dxl::Bytes& reply, std::chrono::steady_clock::time_point due);
+  void CorruptRequestLocked(uint8_t* bytes, size_t n);
   void ClosePty();
 
   Options options_;
@@ -119,6 +127,7 @@ class DxlEmulator final {
   Counters counters_;
   double t_s_ = 0.0;
   std::mt19937 rng_;
+  std::mt19937 request_rng_;  // its own stream: request faults leave the reply faults' draws alone
   int master_fd_ = -1;
   int slave_fd_ = -1;
   int wake_pipe_[2] = {-1, -1};

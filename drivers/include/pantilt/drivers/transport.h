@@ -21,6 +21,11 @@ class Transport {
   virtual Status Read(double timeout_s, dxl::Bytes* out) = 0;
   virtual void FlushInput() = 0;
   virtual int baud_bps() const = 0;
+  // True when the far end is known to have answered everything it was sent, so no byte can
+  // still arrive and the bus need not wait out its timeout. Only an in-process emulator can
+  // know this (it makes a lost reply cost no wall time in virtual-time runs); a real port never
+  // does.
+  virtual bool Quiet() const { return false; }
 };
 
 // Time on the wire for `bytes` bytes at `baud_bps` (10 bits per byte: start, 8 data, stop).

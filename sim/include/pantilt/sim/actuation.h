@@ -3,6 +3,7 @@
 // (hardware in the loop). The simulator steps either one the same way.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -10,6 +11,8 @@
 #include "pantilt/sim/scenario.h"
 
 namespace pantilt::sim {
+
+class EmulatedBus;
 
 // What the robot's sensors report: encoders, joint rates, wheel odometry.
 struct ActuatorReadings {
@@ -38,6 +41,8 @@ class Actuation {
   // Switches the motors' torque off (the robot's exit policy); a no-op for pure models.
   virtual void Release(double /*t_s*/) {}
   virtual std::string name() const = 0;
+  // The in-process emulated bus of a hardware-in-the-loop actuation (fault injection); else null.
+  virtual EmulatedBus* emulated_bus() { return nullptr; }
 };
 
 // Base speed, base yaw, pan and tilt each through a models::MotorModel.
@@ -48,9 +53,12 @@ struct DynamixelActuationOptions {
   // time, so runs stay deterministic. Otherwise the serial port of an external bus.
   std::string port;
   int baud_bps = 1000000;
+  std::uint32_t emulator_seed = 1;  // the emulated bus's fault draws
 };
 // Pan (id 1) and tilt (id 2) in velocity mode, wheels (ids 3, 4), through DynamixelPanTilt and
-// DynamixelBase. Throws std::runtime_error when the bus cannot be started.
+// DynamixelBase. The robot stops as a whole: while either driver has a latched fault (hardware
+// error, lost port) or either has had no good reading for its command timeout, both are
+// commanded zero. Throws std::runtime_error when the bus cannot be started.
 std::unique_ptr<Actuation> MakeDynamixelActuation(const Scenario& scenario,
                                                   const DynamixelActuationOptions& options);
 
