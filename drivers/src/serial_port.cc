@@ -8,6 +8,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "errno_text.h"
 #include "pantilt/drivers/transport.h"
 
 namespace pantilt::drivers {
@@ -69,7 +70,8 @@ Status SerialPort::Open() {
   Close();
   fd_ = ::open(options_.path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd_ < 0) {
-    return {ErrorKind::kPortLost, "cannot open " + options_.path + ": " + std::strerror(errno)};
+    return {ErrorKind::kPortLost,
+            "cannot open " + options_.path + ": " + internal::ErrnoText(errno)};
   }
   std::string error;
   if (!internal::ConfigureRawBaud(fd_, options_.baud_bps, &error)) {
@@ -108,7 +110,7 @@ Status SerialPort::Write(const dxl::Bytes& bytes) {
       }
       continue;
     }
-    return Lost(std::string("write failed: ") + std::strerror(errno));
+    return Lost("write failed: " + internal::ErrnoText(errno));
   }
   return Status::Ok();
 }
@@ -120,7 +122,7 @@ Status SerialPort::Read(double timeout_s, dxl::Bytes* out) {
   const int ready = ::poll(&pfd, 1, timeout_ms);
   if (ready < 0) {
     if (errno == EINTR) return Status::Ok();
-    return Lost(std::string("poll failed: ") + std::strerror(errno));
+    return Lost("poll failed: " + internal::ErrnoText(errno));
   }
   if (ready == 0) return Status::Ok();
   if ((pfd.revents & POLLIN) == 0 && (pfd.revents & (POLLHUP | POLLERR | POLLNVAL)) != 0) {
@@ -133,7 +135,7 @@ Status SerialPort::Read(double timeout_s, dxl::Bytes* out) {
     return Status::Ok();
   }
   if (n < 0 && (errno == EAGAIN || errno == EINTR)) return Status::Ok();
-  return Lost(n == 0 ? "end of file" : std::string("read failed: ") + std::strerror(errno));
+  return Lost(n == 0 ? "end of file" : "read failed: " + internal::ErrnoText(errno));
 }
 
 void SerialPort::FlushInput() {

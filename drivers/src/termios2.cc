@@ -5,12 +5,14 @@
 #include <cstring>
 #include <string>
 
+#include "errno_text.h"
+
 namespace pantilt::drivers::internal {
 
 bool ConfigureRawBaud(int fd, int baud_bps, std::string* error) {
   struct termios2 tio {};
   if (ioctl(fd, TCGETS2, &tio) != 0) {
-    *error = std::string("TCGETS2: ") + std::strerror(errno);
+    *error = "TCGETS2: " + ErrnoText(errno);
     return false;
   }
   // The cfmakeraw() settings, spelled out because termios2 has no helper.
@@ -25,7 +27,7 @@ bool ConfigureRawBaud(int fd, int baud_bps, std::string* error) {
   tio.c_cc[VMIN] = 0;
   tio.c_cc[VTIME] = 0;
   if (ioctl(fd, TCSETS2, &tio) != 0) {
-    *error = std::string("TCSETS2: ") + std::strerror(errno);
+    *error = "TCSETS2: " + ErrnoText(errno);
     return false;
   }
   return true;
