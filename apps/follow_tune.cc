@@ -3,6 +3,7 @@
 // interrupted sweep from its sweep.csv, runs one shard of a sweep split over machines, merges
 // shards, and writes the best setting as a variant file plus a Pareto plot.
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -129,12 +130,20 @@ struct Args {
   bool no_progress = false;
 };
 
+// "i/n" into i and n. from_chars reports an overflow or trailing text, which sscanf's %d cannot.
+bool ParseShard(const std::string& text, int* shard, int* shards) {
+  const char* end = text.data() + text.size();
+  const auto first = std::from_chars(text.data(), end, *shard);
+  if (first.ec != std::errc() || first.ptr == end || *first.ptr != '/') return false;
+  const auto second = std::from_chars(first.ptr + 1, end, *shards);
+  return second.ec == std::errc() && second.ptr == end;
+}
+
 void RunSweep(const Args& args, const SweepSpec& spec,
               std::map<int, std::string>& rows) {
   const auto settings = ExpandSettings(spec);
   int shard = 0, shards = 1;
-  if (std::sscanf(args.shard.c_str(), "%d/%d", &shard, &shards) != 2 || shards < 1 ||
-      shard < 0 || shard >= shards) {
+  if (!ParseShard(args.shard, &shard, &shards) || shards < 1 || shard < 0 || shard >= shards) {
     throw std::runtime_error("--shard must be i/n with 0 <= i < n, e.g. 2/8");
   }
   std::vector<int> pending;

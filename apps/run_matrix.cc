@@ -59,7 +59,8 @@ std::vector<SimJobResult> RunJobs(const std::string& program, const std::vector<
                                   int parallel, bool progress, double timeout_s) {
   using Clock = std::chrono::steady_clock;
   struct Running {
-    std::size_t job;
+    // cppcheck-suppress unusedStructMember ; read through the map's structured bindings
+    std::size_t job = 0;
     Clock::time_point started;
   };
   std::vector<SimJobResult> results(jobs.size());

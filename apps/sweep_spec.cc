@@ -66,6 +66,7 @@ double FromUnit(const SweepParameter& p, double u) {
 std::vector<double> GridValues(const SweepParameter& p) {
   if (!p.values.empty()) return p.values;
   std::vector<double> v;
+  if (p.steps > 0) v.reserve(static_cast<std::size_t>(p.steps));
   for (int i = 0; i < p.steps; ++i) v.push_back(FromUnit(p, i / double(p.steps - 1)));
   return v;
 }

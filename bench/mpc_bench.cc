@@ -3,7 +3,7 @@
 // the robot (a slowly rotating image drift), so every solve starts off the previous optimum.
 // Each benchmark iteration runs the whole sequence from a cold controller; the counters give
 // the per-solve distribution over all solves of all iterations.
-#include <time.h>
+#include <time.h>  // NOLINT(modernize-deprecated-headers): POSIX clock_gettime
 
 #include <algorithm>
 #include <cmath>
@@ -36,7 +36,7 @@ double ThreadCpuMs() {
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::lround(q * (v.size() - 1))));
   return v[i];
 }
 

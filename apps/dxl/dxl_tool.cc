@@ -91,6 +91,7 @@ int MovePanTilt(drv::DxlBus& bus, const drv::DynamixelPanTilt::Options& options,
   const double pan = pan_deg / kDegPerRad, tilt = tilt_deg / kDegPerRad;
   const double t_end = Now_s() + timeout_s;
   drv::PanTiltState state;
+  // NOLINTNEXTLINE(cert-flp30-c,clang-analyzer-security.FloatLoopCounter): t is the clock
   for (double t = Now_s(); t < t_end; t = Now_s()) {
     status = head.CommandPositions(t, pan, tilt);
     if (status.ok()) status = head.Read(t, &state);

@@ -58,10 +58,10 @@ TEST(SimulatedPanTilt, HostWatchdogStopsTheJoints) {
   driver.SetTorque(0.0, true);
   ASSERT_TRUE(driver.CommandRates(0.0, 1.0, 0.5).ok());
   PanTiltState state;
-  double t = 0.0;
   const double dt = 0.01;
   bool stopped = false;
-  for (int i = 0; i < 100; ++i, t += dt) {
+  for (int i = 0; i < 100; ++i) {
+    const double t = i * dt;
     driver.Read(t, &state);
     if (state.watchdog_stopped) {
       stopped = true;

@@ -328,7 +328,7 @@ HeightRun ManoeuvringRun(const char* name, double height_m, bool smooth_path) {
   }
   o.smooth_path = smooth_path;
   PersonHeightEstimator est(o);
-  const HeightRun r = RunEstimator(run, est);
+  HeightRun r = RunEstimator(run, est);  // not const: the return moves it
   std::printf("%-13s %s", name, smooth_path ? "smooth" : "cv    ");
   Print("", r);
   return r;

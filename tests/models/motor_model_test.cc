@@ -16,8 +16,10 @@ MotorModel::Options Ideal() {
   return o;
 }
 
+// t1 - t0 is a whole number of steps; an integer count cannot drift the way a float one can.
 void Advance(MotorModel& m, double t0, double t1, double dt) {
-  for (double t = t0; t < t1 - 1e-12; t += dt) m.Step(t, dt);
+  const long steps = std::lround((t1 - t0) / dt);
+  for (long i = 0; i < steps; ++i) m.Step(t0 + static_cast<double>(i) * dt, dt);
 }
 
 TEST(MotorModel, ClampsRateToTheLimit) {

@@ -30,10 +30,13 @@ void ExpectJacobianMatches(const ceres::CostFunction& cost, std::vector<std::vec
     for (int j = 0; j < size; ++j) {
       const double h = 1e-6 * std::max(1.0, std::abs(params[b][j]));
       const double keep = params[b][j];
+      // Evaluate reads params through ptrs, which cppcheck does not follow.
       params[b][j] = keep + h;
       ASSERT_TRUE(cost.Evaluate(ptrs.data(), rp.data(), nullptr));
+      // cppcheck-suppress redundantAssignment
       params[b][j] = keep - h;
       ASSERT_TRUE(cost.Evaluate(ptrs.data(), rm.data(), nullptr));
+      // cppcheck-suppress redundantAssignment
       params[b][j] = keep;
       for (int i = 0; i < nr; ++i) {
         const double fd = (rp[i] - rm[i]) / (2 * h);

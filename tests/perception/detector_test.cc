@@ -117,6 +117,7 @@ TEST(DetectorOptionsTest, MissingModelFolderNamesTheFile) {
 }
 
 TEST(AssetsTest, EnvironmentOverridesTheRoot) {
+  // NOLINTNEXTLINE(concurrency-mt-unsafe): this test runs on one thread
   ASSERT_EQ(setenv("PANTILT_ASSETS_DIR", "/nonexistent/assets", 1), 0);
   EXPECT_EQ(AssetsRoot(), "/nonexistent/assets");
   try {
@@ -125,7 +126,7 @@ TEST(AssetsTest, EnvironmentOverridesTheRoot) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/assets/models/x.onnx"), std::string::npos);
   }
-  ASSERT_EQ(unsetenv("PANTILT_ASSETS_DIR"), 0);
+  ASSERT_EQ(unsetenv("PANTILT_ASSETS_DIR"), 0);  // NOLINT(concurrency-mt-unsafe): one thread
   EXPECT_NO_THROW(AssetPath("sprites/person_01.png"));
 }
 

@@ -94,7 +94,7 @@ TEST(Sensor, DropoutsHappenAtTheConfiguredRateAndInvisiblePeopleAreNeverReported
   o.dropout_prob = 0.2;
   Sensor s(o, models::PinholeCamera{}, Rng(2));
   TrueFeatures f;
-  f.in_front = f.visible = true;
+  f.in_front = true;
   f.image = {320.0, 240.0, 320.0, 140.0};
   int dropped = 0;
   for (int i = 0; i < 10000; ++i) {

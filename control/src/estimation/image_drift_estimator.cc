@@ -127,7 +127,8 @@ const DriftEstimate& ImageDriftEstimator::Update(double t_s, const DriftInputs& 
   }
   estimate_.updated = false;
   if (in.valid) {
-    if (!estimate_.initialized) {
+    // Too many rejections in a row restart the filter, as the first box does.
+    if (!estimate_.initialized) {  // NOLINT(bugprone-branch-clone)
       Initialize(t_s, in);
     } else if (Correct(in.e_px)) {
       last_box_t_s_ = t_s;

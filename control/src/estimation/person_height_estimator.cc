@@ -366,6 +366,7 @@ bool PersonHeightEstimator::AppendLinearizedSample(const HeightSample& s, double
       s, s.t_s - t0, options_.camera, options_.mount_height_m, 1.0 / options_.pixel_std_px});
   const Solution lin = FromVector(theta0);
   const double* params[4] = {&lin.height_m, lin.ground_m, lin.velocity_mps, &lin.offset_px};
+  // cppcheck-suppress unassignedVariable ; Evaluate writes them through jacobians
   double r[3], jh[3], jg[6], jv[6], jb[3];
   double* jacobians[4] = {jh, jg, jv, jb};
   if (!cost.Evaluate(params, r, jacobians)) return false;
@@ -432,7 +433,7 @@ PersonHeightEstimator::Solution PersonHeightEstimator::InitialGuess() const {
       horizontal > 1e-6 ? Eigen::Vector2d(ray.x(), ray.y()) / horizontal
                         : Eigen::Vector2d(std::cos(s.rig.theta_rad + s.rig.alpha_rad),
                                           std::sin(s.rig.theta_rad + s.rig.alpha_rad));
-  Solution g;
+  Solution g{};
   g.height_m = options_.prior_height_m;
   g.ground_m[0] = s.rig.x_m + distance_m * direction.x();
   g.ground_m[1] = s.rig.y_m + distance_m * direction.y();

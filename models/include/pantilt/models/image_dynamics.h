@@ -108,7 +108,8 @@ InteractionCoefficients<T> ImageErrorModel::Coefficients(const ImageErrorState<T
   const T s2 = ElevationTerm(y2, s.beta_rad);
   const T x2 = x1 * (T(height.lambda2_per_m) * s2) / (T(height.lambda1_per_m) * s1);
 
-  InteractionCoefficients<T> k;
+  // Every field is assigned below; zeroing Jets first would cost in the MPC's inner loop.
+  InteractionCoefficients<T> k;  // NOLINT(cppcoreguidelines-pro-type-member-init)
   k.Omega1 = fx * s1 * (x1 * cb * ca - sa);
   k.Omega2 = -fy * ca * s1 * s1;
   k.Omega3 = -fy * ca * s2 * s2;

@@ -20,24 +20,24 @@ namespace pantilt::sim {
 // the person is behind the camera. The camera centre is at (robot_x_m, robot_y_m,
 // rig.mount_height_m).
 struct TraceRow {
-  double t_s;
-  double u_px, v_px, v2_px, h_px;        // what the controller was given; h = v - v2
-  double e_u_px, e_v_px, e_v2_px;        // eq6 on the given features
-  double true_u_px, true_v_px, true_v2_px;
-  bool valid;    // the observation was valid
-  bool visible;  // the person's centre and head top are inside the image
+  double t_s = 0.0;
+  double u_px = 0.0, v_px = 0.0, v2_px = 0.0, h_px = 0.0;  // given to the controller; h = v - v2
+  double e_u_px = 0.0, e_v_px = 0.0, e_v2_px = 0.0;        // eq6 on the given features
+  double true_u_px = 0.0, true_v_px = 0.0, true_v2_px = 0.0;
+  bool valid = false;    // the observation was valid
+  bool visible = false;  // the person's centre and head top are inside the image
   control::Command command;
-  double alpha_rad, beta_rad;  // true joint angles
-  double robot_x_m, robot_y_m, robot_theta_rad;
-  double human_x_m, human_y_m;
-  double solve_ms;
+  double alpha_rad = 0.0, beta_rad = 0.0;  // true joint angles
+  double robot_x_m = 0.0, robot_y_m = 0.0, robot_theta_rad = 0.0;
+  double human_x_m = 0.0, human_y_m = 0.0;
+  double solve_ms = 0.0;
   control::Diagnostics diagnostics;
 };
 
 // A row from what the controller saw and did; the truth columns are NaN, the pose is odometry.
 // The simulator fills in the truth.
-TraceRow ObservedTraceRow(const Scenario& scenario, const control::Observation& observation,
-                          const control::Command& command, const control::Diagnostics& diagnostics,
+TraceRow ObservedTraceRow(const Scenario& s, const control::Observation& obs,
+                          const control::Command& cmd, const control::Diagnostics& d,
                           double solve_ms);
 
 struct Metrics {

@@ -49,7 +49,7 @@ class ConfigSection final {
   struct Source {
     std::string name;
   };
-  ConfigSection(YAML::Node node, std::string path, std::shared_ptr<const Source> source);
+  ConfigSection(const YAML::Node& node, std::string path, std::shared_ptr<const Source> source);
   YAML::Node Get(const std::string& key);
   std::string Dotted(const std::string& key) const;
   std::string LineOf(const YAML::Node& node) const;

@@ -179,10 +179,10 @@ class PersonHeightEstimator final {
                               const Solution& now, std::vector<PriorRow>* rows) const;
   void FoldIntoPrior(const std::vector<PriorRow>& rows, const Vector6d& theta0, double t0);
   void MovePrior(double t_ref_s);
-  bool SolveFrom(Solution* solution, double* height_std_m, int* outliers) const;
+  bool SolveFrom(Solution* x, double* height_std_m, int* outliers) const;
   double Baseline() const;
   bool RigAt(double t_s, models::RigPose<double>* rig) const;
-  void Publish(const Solution& solution, double height_std_m, int outliers);
+  void Publish(const Solution& x, double height_std_m, int outliers);
 
   Options options_;
   std::deque<HeightSample> window_;
