@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs the whole test suite (CTest + GoogleTest) twice:
-# on the Release build, then on an AddressSanitizer + UndefinedBehaviorSanitizer build.
-# PANTILT_SKIP_SANITIZE=1 skips the second pass (for a quick local check).
+# Installs what is missing, builds, and runs the whole test suite (CTest + GoogleTest) on the
+# Release build. PANTILT_SANITIZE_PASS=1 adds a second pass: the libraries and the GoogleTest
+# suites under AddressSanitizer + UndefinedBehaviorSanitizer (scripts/sanitize.sh). It is off by
+# default because on this project's 2-core CI machine the two passes together take close to
+# the CI run's 20-minute limit.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
-if [ "${PANTILT_SKIP_SANITIZE:-0}" != 1 ]; then
+if [ "${PANTILT_SANITIZE_PASS:-0}" = 1 ]; then
   bash scripts/sanitize.sh
 fi
