@@ -106,8 +106,12 @@ for e in json.load(open(sys.argv[1]))["extra"]:
     ((PIPESTATUS[0] == 0)) || tidy_rc=1
   done < <(units extra)
   set -e
-  # A header's finding is reported once per translation unit that includes it: count it once.
-  grep -E '^/[^ ]+:[0-9]+:[0-9]+: (warning|error): ' "$tidy_log" | sed "s|^$root/||" | sort -u \
+  # One line per finding: a message that spans lines (clang-analyzer's) is joined up to its
+  # [check] tag. A header's finding comes once per translation unit that includes it: sort -u.
+  awk '/^\/[^ ]+:[0-9]+:[0-9]+: (warning|error): / { if (open) print line; open = 1; line = $0 }
+       !/^\/[^ ]+:[0-9]+:[0-9]+: / && open { line = line " " $0 }
+       open && /\]$/ { print line; open = 0 }
+       END { if (open) print line }' "$tidy_log" | sed "s|^$root/||" | sort -u \
     >"$tidy_log.findings" || true
   tidy_findings=$(wc -l <"$tidy_log.findings")
   cat "$tidy_log.findings"

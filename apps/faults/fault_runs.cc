@@ -113,7 +113,7 @@ class FaultActuation final : public sim::Actuation {
     if (!fault_.StrikesAtOnset()) bus_->emulator().SetFaults(RateFaults());
   }
   ~FaultActuation() override {
-    drivers::DxlEmulator& emulator = bus_->emulator();
+    const drivers::DxlEmulator& emulator = bus_->emulator();
     record_->emulator = emulator.counters();
     record_->bus = bus_->bus_counters();
     record_->packets_written = bus_->packets_written();

@@ -40,7 +40,7 @@ struct Args {
 };
 
 std::vector<faults::FaultCase> SelectCases(const Args& args) {
-  const std::vector<faults::FaultCase> all = faults::StandardCases(args.settings);
+  std::vector<faults::FaultCase> all = faults::StandardCases(args.settings);  // not const: moved
   if (args.cases == "all") return all;
   std::vector<faults::FaultCase> chosen;
   for (const std::string& family : apps::SplitCommas(args.cases)) {

@@ -299,6 +299,7 @@ class CeresSolver final : public MpcSolver {
     const InputVec sqrt_s = IncrementWeights(p_.weights).cwiseSqrt();
     const InputVec max_rate = MaxRates(p_.limits);
     std::vector<double*> blocks;
+    if (n > 0) blocks.reserve(static_cast<std::size_t>(n));
     for (int k = 0; k < n; ++k) blocks.push_back(Block(k));
     problem_->AddResidualBlock(new TrajectoryCost(p_, &data_.input), nullptr, blocks);
     problem_->AddResidualBlock(new FirstInputCost(sqrt_r, sqrt_s, &data_), nullptr, Block(0));
@@ -402,8 +403,11 @@ bool MpcSolverOptions::IsValid(std::string* error) const {
 
 bool KeepHeapForRealTime() {
   constexpr int k256MiB = 256 << 20;
+  // mallopt is MT-unsafe; main() calls this before it starts any thread.
+  // NOLINTBEGIN(concurrency-mt-unsafe)
   return mallopt(M_MMAP_THRESHOLD, k256MiB) == 1 && mallopt(M_TRIM_THRESHOLD, k256MiB) == 1 &&
          mallopt(M_TOP_PAD, 64 << 20) == 1;
+  // NOLINTEND(concurrency-mt-unsafe)
 }
 
 const char* ToString(SolveStatus s) {

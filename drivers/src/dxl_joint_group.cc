@@ -68,7 +68,7 @@ Status DxlJointGroup::ArmBusWatchdog(double t_s) {
       cleared = Check(bus_->WriteValue(joint.id, xs::kBusWatchdog, 1, 0));
       if (cleared.kind() == ErrorKind::kPortLost) return cleared;
     }
-    const Status set = Check(bus_->WriteValue(joint.id, xs::kBusWatchdog, 1, bus_watchdog_units_));
+    Status set = Check(bus_->WriteValue(joint.id, xs::kBusWatchdog, 1, bus_watchdog_units_));
     if (!cleared.ok()) return cleared;
     if (!set.ok()) return set;
   }

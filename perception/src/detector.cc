@@ -43,6 +43,7 @@ std::vector<Detection> Suppress(const std::vector<Detection>& raw, double thresh
   cv::dnn::NMSBoxes(boxes, scores, static_cast<float>(threshold), static_cast<float>(nms_iou),
                     keep);
   std::vector<Detection> out;
+  out.reserve(keep.size());
   for (int i : keep) out.push_back(raw[static_cast<std::size_t>(i)]);
   std::sort(out.begin(), out.end(),
             [](const Detection& a, const Detection& b) { return a.score > b.score; });

@@ -29,7 +29,7 @@ double Change(double r) { return std::max(r, 1.0 / r); }
 
 // Inverse of GridToCropPx, continuous.
 double CropPxToGrid(double q) {
-  return (q - kInstanceSizePx / 2) / kFeatureStridePx + kScoreSize / 2;
+  return (q - kInstanceCentrePx) / kFeatureStridePx + kScoreCentre;
 }
 
 // Mean feature vector over the cells within `half_w`, `half_h` cells of (col, row), L2-normalised.
@@ -169,7 +169,7 @@ void FlowTrackPP::Init(const cv::Mat& bgr, const cv::Rect2d& box_px) {
       static_cast<int>(std::lround(0.25 * size_px_.width * crop.scale() / kFeatureStridePx));
   const int half_h =
       static_cast<int>(std::lround(0.25 * size_px_.height * crop.scale() / kFeatureStridePx));
-  target_descriptor_ = Descriptor(search, kScoreSize / 2, kScoreSize / 2, half_w, half_h);
+  target_descriptor_ = Descriptor(search, kScoreCentre, kScoreCentre, half_w, half_h);
   distractors_.clear();
   memory_.clear();
   cv::Mat gray;
@@ -245,8 +245,8 @@ FlowTrackPP::Candidate FlowTrackPP::Choose(const HeadOutput& head, const cv::Mat
         best.penalty = penalty;
         best.col = j;
         best.row = i;
-        best.centre_px = {crop.centre_px.x + (0.5 * (x1 + x2) - kInstanceSizePx / 2) / scale,
-                          crop.centre_px.y + (0.5 * (y1 + y2) - kInstanceSizePx / 2) / scale};
+        best.centre_px = {crop.centre_px.x + (0.5 * (x1 + x2) - kInstanceCentrePx) / scale,
+                          crop.centre_px.y + (0.5 * (y1 + y2) - kInstanceCentrePx) / scale};
         best.size_px = {w / scale, h / scale};
       }
     }
@@ -283,13 +283,13 @@ cv::Mat FlowTrackPP::Aggregate(const cv::Mat& gray, const Crop& crop, const cv::
         const cv::Vec2f f = flow.at<cv::Vec2f>(qy, qx);
         // Current crop -> image -> the stored frame's own crop -> its feature cell.
         const double px =
-            (GridToCropPx(j) + f[0] - kInstanceSizePx / 2) / crop.scale() + crop.centre_px.x;
+            (GridToCropPx(j) + f[0] - kInstanceCentrePx) / crop.scale() + crop.centre_px.x;
         const double py =
-            (GridToCropPx(i) + f[1] - kInstanceSizePx / 2) / crop.scale() + crop.centre_px.y;
+            (GridToCropPx(i) + f[1] - kInstanceCentrePx) / crop.scale() + crop.centre_px.y;
         map_x.at<float>(i, j) = static_cast<float>(
-            CropPxToGrid((px - m.crop.centre_px.x) * m.crop.scale() + kInstanceSizePx / 2));
+            CropPxToGrid((px - m.crop.centre_px.x) * m.crop.scale() + kInstanceCentrePx));
         map_y.at<float>(i, j) = static_cast<float>(
-            CropPxToGrid((py - m.crop.centre_px.y) * m.crop.scale() + kInstanceSizePx / 2));
+            CropPxToGrid((py - m.crop.centre_px.y) * m.crop.scale() + kInstanceCentrePx));
       }
     }
     cv::Mat out(features.dims, features.size.p, CV_32F);
@@ -341,7 +341,7 @@ cv::Point2d FlowTrackPP::PredictMotion(const cv::Mat& gray) {
   // The median over the inner part of the box follows the person, not the background behind.
   const double half_w = 0.3 * size_px_.width * crop.scale();
   const double half_h = 0.35 * size_px_.height * crop.scale();
-  const int centre = kInstanceSizePx / 2;
+  const int centre = kInstanceCentrePx;
   const cv::Rect inner =
       cv::Rect(static_cast<int>(centre - half_w), static_cast<int>(centre - half_h),
                std::max(1, static_cast<int>(2 * half_w)),
@@ -500,8 +500,8 @@ void FlowTrackPP::CollectPeaks(const HeadOutput& head, const cv::Mat& features, 
                                const Candidate& best) {
   if (!options_.suppress_distractors || options_.max_distractors == 0) return;
   const double scale = crop.scale();
-  const double bx = (best.centre_px.x - crop.centre_px.x) * scale + kInstanceSizePx / 2;
-  const double by = (best.centre_px.y - crop.centre_px.y) * scale + kInstanceSizePx / 2;
+  const double bx = (best.centre_px.x - crop.centre_px.x) * scale + kInstanceCentrePx;
+  const double by = (best.centre_px.y - crop.centre_px.y) * scale + kInstanceCentrePx;
   const double half_w = 0.5 * size_px_.width * scale;
   const double half_h = 0.5 * size_px_.height * scale;
   const double floor =
@@ -529,8 +529,8 @@ void FlowTrackPP::AddDistractors(const std::vector<cv::Rect2d>& boxes_px) {
   if (!initialized_ || options_.max_distractors == 0) return;
   const double scale = last_crop_.scale();
   for (const cv::Rect2d& b : boxes_px) {
-    const double qx = (b.x + 0.5 * b.width - last_crop_.centre_px.x) * scale + kInstanceSizePx / 2;
-    const double qy = (b.y + 0.5 * b.height - last_crop_.centre_px.y) * scale + kInstanceSizePx / 2;
+    const double qx = (b.x + 0.5 * b.width - last_crop_.centre_px.x) * scale + kInstanceCentrePx;
+    const double qy = (b.y + 0.5 * b.height - last_crop_.centre_px.y) * scale + kInstanceCentrePx;
     const int col = static_cast<int>(std::lround(CropPxToGrid(qx)));
     const int row = static_cast<int>(std::lround(CropPxToGrid(qy)));
     if (col < 0 || row < 0 || col >= kScoreSize || row >= kScoreSize) continue;
@@ -542,7 +542,7 @@ void FlowTrackPP::AddDistractors(const std::vector<cv::Rect2d>& boxes_px) {
   }
 }
 
-void FlowTrackPP::AddDistractor(cv::Mat descriptor) {
+void FlowTrackPP::AddDistractor(const cv::Mat& descriptor) {
   // A near copy of a stored distractor refreshes it instead of taking another slot.
   for (cv::Mat& d : distractors_) {
     if (d.dot(descriptor) > 0.95) {

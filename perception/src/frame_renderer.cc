@@ -64,6 +64,7 @@ std::vector<Vec3> ClipNear(const std::vector<Vec3>& poly) {
 // Projected, near-clipped polygon of world points; empty when nothing is in front.
 std::vector<cv::Point2d> ProjectPolygon(const View& view, const std::vector<Vec3>& world) {
   std::vector<Vec3> cam;
+  cam.reserve(world.size());
   for (const Vec3& p : world) cam.push_back(view.ToCamera(p));
   std::vector<cv::Point2d> out;
   for (const Vec3& p : ClipNear(cam)) out.push_back(view.Project(p));
@@ -144,6 +145,7 @@ void PaintSolid(const cv::Rect& roi, const cv::Mat& mask, const InverseDepth& pl
 
 void FillPolygon(const std::vector<cv::Point2d>& poly, const cv::Rect& roi, cv::Mat* mask) {
   std::vector<cv::Point> pts;
+  pts.reserve(poly.size());
   constexpr int kShift = 4;  // sub-pixel vertices
   for (const cv::Point2d& p : poly) {
     pts.emplace_back(static_cast<int>(std::lround((p.x - roi.x) * (1 << kShift))),
@@ -320,6 +322,7 @@ double DrawPerson(const View& view, const PersonInstance& p, const cv::Mat& rgba
                                         {rgba.cols - 1.5f, rgba.rows - 1.5f},
                                         {0.5f, rgba.rows - 1.5f}};
   std::vector<cv::Point2f> dst_roi;
+  dst_roi.reserve(dst.size());
   for (const cv::Point2f& d : dst) dst_roi.emplace_back(d.x - roi.x - 0.5f, d.y - roi.y - 0.5f);
   cv::Mat patch;
   cv::warpPerspective(rgba, patch, cv::getPerspectiveTransform(src, dst_roi), roi.size(),

@@ -14,6 +14,7 @@ constexpr int kThresholds = 21;
 
 std::vector<double> Thresholds() {
   std::vector<double> t;
+  t.reserve(kThresholds);
   for (int i = 0; i < kThresholds; ++i) t.push_back(i / static_cast<double>(kThresholds - 1));
   return t;
 }

@@ -332,7 +332,7 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   ConfigSection person = root.Section("person");
   s.person = ReadPerson(person);
   RequireAboveCamera(person, "height_m", s.person.body.height_m, s.rig.mount_height_m);
-  for (ConfigSection other : root.List("others")) s.others.push_back(ReadPerson(other));
+  for (const ConfigSection& other : root.List("others")) s.others.push_back(ReadPerson(other));
   s.occluders = ReadWorld(root.Section("world"), s.rig);
   s.sensor = ReadSensor(root.Section("sensor"));
   ConfigSection controller = root.Section("controller");

@@ -21,7 +21,7 @@ constexpr double kBusWatchdog_s = 0.1;
 
 sim::Scenario ShortCircle() { return sim::LoadScenario("paper-circle", {"duration_s=3"}); }
 // The stop times are sampled once per physics step.
-const double kPhysicsStep_s = 1.0 / ShortCircle().physics_hz;
+double PhysicsStep_s() { return 1.0 / ShortCircle().physics_hz; }
 
 FaultCase Case(const std::string& key) {
   CaseSettings settings;
@@ -80,7 +80,7 @@ void ExpectStoppedWithin(const FaultResult& r, double goal_zero_bound_s) {
   ASSERT_TRUE(r.stopped) << r.key << ": " << r.stopped_by;
   EXPECT_GT(r.to_goal_zero_s, 0.0) << r.key;
   EXPECT_LE(r.to_goal_zero_s, goal_zero_bound_s + 1e-9) << r.key;
-  EXPECT_LE(r.to_rest_s, goal_zero_bound_s + SlowestStop_s() + kPhysicsStep_s) << r.key;
+  EXPECT_LE(r.to_rest_s, goal_zero_bound_s + SlowestStop_s() + PhysicsStep_s()) << r.key;
 }
 
 TEST(FaultsInTheLoop, HeavyCorruptionNeverAppliesAGoalTheDriversDidNotSend) {
@@ -121,11 +121,11 @@ TEST(FaultsInTheLoop, RepliesWithinTheTimeoutChangeNothing) {
 // stops then (regression: the base used to keep driving while the head was limp).
 TEST(FaultsInTheLoop, HardwareErrorStopsEveryMotorWithinOneControlPeriod) {
   const FaultResult tilt = RunCase("hw-error-tilt");
-  ExpectStoppedWithin(tilt, ControlPeriod_s() + kPhysicsStep_s);
+  ExpectStoppedWithin(tilt, ControlPeriod_s() + PhysicsStep_s());
   EXPECT_EQ(tilt.head_status, "hardware error");
   EXPECT_EQ(tilt.stopped_by, "torque off 1 2; goal 0 3 4");  // the latch, then the whole robot
   const FaultResult wheel = RunCase("hw-error-wheel");
-  ExpectStoppedWithin(wheel, ControlPeriod_s() + kPhysicsStep_s);
+  ExpectStoppedWithin(wheel, ControlPeriod_s() + PhysicsStep_s());
   EXPECT_EQ(wheel.base_status, "hardware error");
   EXPECT_EQ(wheel.stopped_by, "torque off 3 4; goal 0 1 2");
 }
@@ -148,7 +148,7 @@ TEST(FaultsInTheLoop, DeafBusStopsEveryMotorAfterTheCommandTimeout) {
   const FaultResult r = RunCase("replies-lost");
   // The host's command timeout in the HIL actuation (sim/src/dynamixel_actuation.cc).
   const double command_timeout_s = std::max(0.1, 4.0 * ControlPeriod_s());
-  ExpectStoppedWithin(r, command_timeout_s + ControlPeriod_s() + kPhysicsStep_s);
+  ExpectStoppedWithin(r, command_timeout_s + ControlPeriod_s() + PhysicsStep_s());
   EXPECT_EQ(r.watchdog_off_s, 0.0);
 }
 

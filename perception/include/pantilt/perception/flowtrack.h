@@ -142,7 +142,7 @@ class FlowTrackPP final {
   bool Confirm(const cv::Mat& bgr, cv::Rect2d* box) const;
   void CollectPeaks(const HeadOutput& head, const cv::Mat& features, const Crop& crop,
                     const Candidate& best);
-  void AddDistractor(cv::Mat descriptor);
+  void AddDistractor(const cv::Mat& descriptor);
   void Remember(const cv::Mat& gray, const cv::Mat& features, const Crop& crop);
   void ClampState(const cv::Size& image);
 

@@ -14,6 +14,10 @@ inline constexpr int kInstanceSizePx = 255;
 inline constexpr int kFeatureStridePx = 16;
 inline constexpr int kScoreSize = 16;  // score and search-feature maps are 16 x 16
 inline constexpr int kFeatureChannels = 48;
+// The search crop's middle pixel (127 of 0 .. 254) and the score map's middle cell: whole
+// numbers on purpose, the grid is anchored on pixels.
+inline constexpr int kInstanceCentrePx = kInstanceSizePx / 2;
+inline constexpr int kScoreCentre = kScoreSize / 2;
 
 // Output of the head on one search crop, in search-crop pixels.
 struct HeadOutput {
@@ -23,7 +27,7 @@ struct HeadOutput {
 
 // Search-crop x (or y) of grid cell i: (i - 8) * 16 + 127.
 inline double GridToCropPx(int i) {
-  return (i - kScoreSize / 2) * kFeatureStridePx + kInstanceSizePx / 2;
+  return (i - kScoreCentre) * kFeatureStridePx + kInstanceCentrePx;
 }
 
 class NanoTrackNets final {
