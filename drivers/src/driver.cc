@@ -19,6 +19,9 @@ bool JointLimits::IsValid(std::string* error) const {
   }
   if (!Positive(max_rate_radps)) return Fail(error, "max_rate_radps must be positive");
   if (!Positive(max_accel_radps2)) return Fail(error, "max_accel_radps2 must be positive");
+  if (!(stop_lookahead_s >= 0.0 && stop_lookahead_s <= 1.0)) {
+    return Fail(error, "stop_lookahead_s must be in [0, 1] s");
+  }
   return true;
 }
 
@@ -38,12 +41,25 @@ bool BaseGeometry::IsValid(std::string* error) const {
   return true;
 }
 
-double SafeRate(double position_rad, double rate_radps, const JointLimits& limits) {
+namespace {
+// Largest rate r >= 0 with r D + r^2 / (2 a) <= room.
+double StoppingRate(double room_rad, double accel_radps2, double lookahead_s) {
+  if (!(room_rad > 0.0)) return 0.0;
+  const double aD = accel_radps2 * lookahead_s;
+  return std::sqrt(aD * aD + 2.0 * accel_radps2 * room_rad) - aD;
+}
+}  // namespace
+
+double SafeRate(double position_rad, double rate_radps, const JointLimits& limits,
+                double present_rate_radps) {
   double rate = std::clamp(rate_radps, -limits.max_rate_radps, limits.max_rate_radps);
-  const double room_up = limits.max_rad - position_rad;
-  const double room_down = position_rad - limits.min_rad;
-  if (rate > 0.0) rate = std::min(rate, std::sqrt(2.0 * limits.max_accel_radps2 * std::max(room_up, 0.0)));
-  if (rate < 0.0) rate = std::max(rate, -std::sqrt(2.0 * limits.max_accel_radps2 * std::max(room_down, 0.0)));
+  const double D = limits.stop_lookahead_s;
+  const double present = std::isfinite(present_rate_radps) ? present_rate_radps : 0.0;
+  // Travel already committed: the present rate carries on through the servo's dead time and lag.
+  const double room_up = limits.max_rad - position_rad - std::max(present, 0.0) * D;
+  const double room_down = position_rad - limits.min_rad - std::max(-present, 0.0) * D;
+  if (rate > 0.0) rate = std::min(rate, StoppingRate(room_up, limits.max_accel_radps2, D));
+  if (rate < 0.0) rate = std::max(rate, -StoppingRate(room_down, limits.max_accel_radps2, D));
   return rate;
 }
 

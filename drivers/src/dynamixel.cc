@@ -116,11 +116,12 @@ Status DynamixelPanTilt::SetTorque(double t_s, bool on) {
 
 Status DynamixelPanTilt::WriteRates(double t_s, double pan_radps, double tilt_radps) {
   const double positions[2] = {last_.pan_rad, last_.tilt_rad};
+  const double present[2] = {last_.pan_rate_radps, last_.tilt_rate_radps};
   const double requested[2] = {pan_radps, tilt_radps};
   const JointLimits* limits[2] = {&options_.limits.pan, &options_.limits.tilt};
   std::vector<dxl::Bytes> data;
   for (int i = 0; i < 2; ++i) {
-    const double rate = SafeRate(positions[i], requested[i], *limits[i]);
+    const double rate = SafeRate(positions[i], requested[i], *limits[i], present[i]);
     const int32_t units = xs::RadpsToVelocityUnits(rate);
     if (options_.mode == JointMode::kVelocity) {
       data.push_back(Le32(units));

@@ -71,8 +71,12 @@ Status SimulatedPanTilt::SetTorque(double t_s, bool on) {
 }
 
 void SimulatedPanTilt::Apply(double t_s, double pan_radps, double tilt_radps) {
-  pan_.Command(t_s, torque_ ? SafeRate(pan_.measured_position(), pan_radps, options_.limits.pan) : 0.0);
-  tilt_.Command(t_s, torque_ ? SafeRate(tilt_.measured_position(), tilt_radps, options_.limits.tilt) : 0.0);
+  pan_.Command(t_s, torque_ ? SafeRate(pan_.measured_position(), pan_radps, options_.limits.pan,
+                                      pan_.rate())
+                             : 0.0);
+  tilt_.Command(t_s, torque_ ? SafeRate(tilt_.measured_position(), tilt_radps,
+                                        options_.limits.tilt, tilt_.rate())
+                             : 0.0);
 }
 
 Status SimulatedPanTilt::CommandRates(double t_s, double pan_radps, double tilt_radps) {

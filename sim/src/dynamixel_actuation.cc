@@ -20,8 +20,11 @@ namespace {
 
 constexpr std::uint8_t kPanId = 1, kTiltId = 2, kLeftId = 3, kRightId = 4;
 
-drivers::JointLimits JointLimitsOf(const models::MotorModel::Options& m) {
-  return {m.min_position, m.max_position, m.max_rate, m.max_accel};
+// A commanded rate lasts until the next command, then the servo's dead time and lag pass before
+// braking at max accel shows.
+drivers::JointLimits JointLimitsOf(const models::MotorModel::Options& m, double control_hz) {
+  return {m.min_position, m.max_position, m.max_rate, m.max_accel,
+          1.0 / control_hz + m.latency_s + m.time_constant_s};
 }
 
 drivers::BaseGeometry GeometryOf(const Scenario& s) {
@@ -205,8 +208,8 @@ class DynamixelActuation final : public Actuation, public EmulatedBus {
     head.pan_id = kPanId;
     head.tilt_id = kTiltId;
     head.mode = drivers::DynamixelPanTilt::JointMode::kVelocity;
-    head.limits.pan = JointLimitsOf(s.rig.pan);
-    head.limits.tilt = JointLimitsOf(s.rig.tilt);
+    head.limits.pan = JointLimitsOf(s.rig.pan, s.control_hz);
+    head.limits.tilt = JointLimitsOf(s.rig.tilt, s.control_hz);
     head.safety.command_timeout_s = std::max(0.1, 4.0 / s.control_hz);
     blind_after_s_ = head.safety.command_timeout_s;
     head_ = std::make_unique<drivers::DynamixelPanTilt>(bus_.get(), head);

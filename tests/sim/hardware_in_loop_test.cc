@@ -1,5 +1,6 @@
 // Hardware in the loop: the closed loop through the Dynamixel drivers over an emulated bus on a
 // real pty matches the pure simulation (same motor models, same command quantization).
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -57,6 +58,25 @@ TEST(HardwareInTheLoop, PaperCircleTraceMatchesThePureSimulationWithinAFewTicks)
   EXPECT_LE(d.joint_rad, 3.0 * kTick_rad);
   EXPECT_LE(d.pose_m, 0.01);
   EXPECT_LE(d.image_px, 1.5);
+}
+
+// The reference law runs the pan into its 1.5 rad limit here. An emulated servo in velocity
+// mode has no stop of its own (the pure simulation's motor does), so only the drivers' braking,
+// which allows for the control period and the servo's dead time and lag, keeps it inside
+// (regression: it rested 0.014 rad past the limit).
+TEST(HardwareInTheLoop, PanPressedAgainstItsLimitNeverPassesIt) {
+  const Scenario s = LoadScenario("pan-limit", {"duration_s=10"});
+  auto law = MakeController("servo", s);
+  RunOptions hil_options;
+  hil_options.make_actuation = [](const Scenario& sc) {
+    return MakeDynamixelActuation(sc, DynamixelActuationOptions{});
+  };
+  const RunResult hil = RunClosedLoop(s, *law, hil_options);
+  double furthest_rad = 0.0;
+  for (const TraceRow& r : hil.rows) furthest_rad = std::max(furthest_rad, std::abs(r.alpha_rad));
+  EXPECT_GT(furthest_rad, s.rig.pan.max_position - 0.02) << "the law did not reach the limit";
+  EXPECT_LE(furthest_rad, s.rig.pan.max_position);
+  EXPECT_EQ(hil.metrics.limit_violations, 0);
 }
 
 }  // namespace

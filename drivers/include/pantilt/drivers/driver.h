@@ -18,6 +18,10 @@ struct JointLimits {
   double max_rad = 2.6;
   double max_rate_radps = 2.0;
   double max_accel_radps2 = 8.0;  // used to slow down before a limit
+  // How long a commanded rate lasts before braking can begin: the gap to the next command plus
+  // the servo's dead time and lag time constant. A servo in velocity mode has no stop of its
+  // own, so braking planned without this runs past the limit (by about rate x lookahead).
+  double stop_lookahead_s = 0.05;
 
   bool IsValid(std::string* error) const;
 };
@@ -96,8 +100,11 @@ class BaseDriver {
 // --- shared safety and kinematics -------------------------------------------------------
 
 // Clamps a rate to the joint's limits: at most max rate, and towards a position limit at most
-// what still stops at the limit with max accel; zero at or beyond the limit.
-double SafeRate(double position_rad, double rate_radps, const JointLimits& limits);
+// the rate r that still stops at the limit when it lasts stop_lookahead_s (D) and the joint
+// then brakes at max accel (a): r D + r^2 / (2 a) <= room, where room is what is left after the
+// joint's present rate has also run for D. Zero at or beyond the limit.
+double SafeRate(double position_rad, double rate_radps, const JointLimits& limits,
+                double present_rate_radps = 0.0);
 
 // Host command watchdog: expires when no fresh command came within timeout_s.
 class CommandWatchdog final {
