@@ -18,8 +18,13 @@ option(PANTILT_SANITIZE "Build everything with AddressSanitizer and UndefinedBeh
 
 if(PANTILT_SANITIZE)
   # Global, so the project's libraries, tests and programs all carry the checks.
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
-                      -fno-sanitize-recover=undefined)
+  # UBSan's alignment check instruments every load and store through a pointer or reference,
+  # which in Eigen-heavy code is 40 % of the build (measured on mpc_ceres.cc: 25.8 s -> 15.1 s
+  # without it). Left out: misaligned Eigen objects, the realistic risk, trip Eigen's own
+  # alignment assertion, on in scripts/sanitize.sh's build (no NDEBUG), and x86-64 loads tolerate
+  # misalignment.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment
+                      -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
