@@ -224,6 +224,11 @@ class DynamixelActuation final : public Actuation, public EmulatedBus {
     Check(base_->Start(0.0), "base start");
     Check(head_->SetTorque(0.0, true), "pan-tilt torque");
     Check(base_->SetTorque(0.0, true), "base torque");
+    // Start-up ends on writes without replies. Whoever changes the emulator next (fault
+    // injection sets its rates right after this) must find it idle: otherwise whether the last
+    // start-up packet is handled before or after the change depends on the threads' race, and
+    // with it the fault RNG's stream (regression: same-seed fault runs differed under load).
+    if (link_ != nullptr) link_->FlushInput();
   }
 
   void Command(double t_s, const control::Command& c) override {
