@@ -18,12 +18,15 @@ option(PANTILT_SANITIZE "Build everything with AddressSanitizer and UndefinedBeh
 
 if(PANTILT_SANITIZE)
   # Global, so the project's libraries, tests and programs all carry the checks.
-  # UBSan's alignment check instruments every load and store through a pointer or reference,
-  # which in Eigen-heavy code is 40 % of the build (measured on mpc_ceres.cc: 25.8 s -> 15.1 s
-  # without it). Left out: misaligned Eigen objects, the realistic risk, trip Eigen's own
-  # alignment assertion, on in scripts/sanitize.sh's build (no NDEBUG), and x86-64 loads tolerate
-  # misalignment.
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment
+  # Two UBSan checks are left out for build time: they instrument every load, store and
+  # reference through a pointer, which in Eigen-heavy code is most of the build (measured on
+  # mpc_ceres.cc: leaving out alignment saves 40 % of its compile time, null another 25 %; what
+  # is left costs 1.2x AddressSanitizer alone). alignment: misaligned Eigen objects, the
+  # realistic risk, trip Eigen's own alignment assertion, on in scripts/sanitize.sh's build (no
+  # NDEBUG), and x86-64 loads tolerate misalignment. null: AddressSanitizer reports any null
+  # dereference (SEGV on address 0, with the stack); only a null reference or `this` that is
+  # never dereferenced goes unseen.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null
                       -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()

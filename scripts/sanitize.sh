@@ -2,10 +2,11 @@
 # Builds the libraries and every GoogleTest suite with AddressSanitizer, LeakSanitizer and
 # UndefinedBehaviorSanitizer into build-sanitize/ and runs those suites there. Any sanitizer
 # report fails the test that triggered it (halt_on_error, no UB recovery).
-#   scripts/sanitize.sh          GoogleTest suites (what the test command and CI run)
+#   scripts/sanitize.sh          GoogleTest suites (what scripts/test.sh and CI run)
 #   scripts/sanitize.sh --all    also the programs and their end-to-end shell tests
 # The default keeps the CI run well inside its time limit on a 2-core machine; the programs'
-# shell tests drive the same library code the suites cover, and run in the Release pass.
+# shell tests drive the same library code the suites cover, and scripts/test.sh runs them on
+# the Release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 all=0

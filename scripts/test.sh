@@ -1,13 +1,19 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs the whole test suite (CTest + GoogleTest) on the
-# Release build. PANTILT_SANITIZE_PASS=1 adds a second pass: the libraries and the GoogleTest
-# suites under AddressSanitizer + UndefinedBehaviorSanitizer (scripts/sanitize.sh). It is off by
-# default because on this project's 2-core CI machine the two passes together take close to
-# the CI run's 20-minute limit.
+# Installs what is missing, builds, and runs the whole test suite, each test once:
+#   - the Release build (build/, every program): the programs' end-to-end shell tests;
+#   - the sanitizer build (build-sanitize/, scripts/sanitize.sh): every GoogleTest suite under
+#     AddressSanitizer + LeakSanitizer + UndefinedBehaviorSanitizer, with assertions on.
+# Running the suites in both builds would take the CI run on this project's 2-core machine
+# close to its 20-minute limit. PANTILT_SANITIZE_PASS=0 runs everything on the Release build
+# instead (quicker, no sanitizers).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# The programs' end-to-end tests (tests/apps/*.sh); sanitize.sh runs all the others.
+program_tests='^(follow_[a-z_]*|dxl_tools)\.'
 bash scripts/build.sh
-ctest --test-dir build --output-on-failure -j"$(nproc)"
-if [ "${PANTILT_SANITIZE_PASS:-0}" = 1 ]; then
-  bash scripts/sanitize.sh
+if [ "${PANTILT_SANITIZE_PASS:-1}" = 0 ]; then
+  ctest --test-dir build --output-on-failure -j"$(nproc)"
+  exit 0
 fi
+ctest --test-dir build --output-on-failure -j"$(nproc)" -R "$program_tests"
+bash scripts/sanitize.sh
