@@ -116,14 +116,17 @@ Status DxlJointGroup::SetTorque(bool on) {
 }
 
 Status DxlJointGroup::WriteGoals(double t_s, uint16_t address, uint16_t size,
-                                 const std::vector<dxl::Bytes>& data) {
+                                 const std::vector<dxl::Bytes>& data,
+                                 const std::vector<dxl::Bytes>& stop) {
   if (!latched_.ok()) return latched_;
   // A pause longer than the Bus Watchdog period may have tripped it, and a tripped servo
   // refuses goals silently under SYNC_WRITE: re-arm first. Only a reply proves the servos heard
   // the host; a SYNC_WRITE sent proves nothing (packets lost on the wire trip the watchdog
   // unseen), so the pause is measured from the last confirmed contact.
-  // The goals go out even when re-arming failed: a tripped servo refuses them, a servo that
-  // did not trip takes them, and a stop must not wait for a healthy bus.
+  // When re-arming failed, the stop goes out instead of the goals: a stop must not wait for a
+  // healthy bus, but motion must, since a servo whose clear went through and whose new period
+  // was lost has its watchdog off and would not stop if the host died (measured: 25 ms driven
+  // that way at 1 % corrupted bytes). A tripped servo refuses either.
   Status armed = Status::Ok();
   if (rearm_ || t_s - last_bus_t_s_ > bus_watchdog_units_ * xs::kBusWatchdogUnit_s) {
     armed = ArmBusWatchdog(t_s);
@@ -132,7 +135,8 @@ Status DxlJointGroup::WriteGoals(double t_s, uint16_t address, uint16_t size,
   // Until re-arming succeeds, the next write tries again.
   rearm_ = !armed.ok();
   std::vector<dxl::SyncWriteItem> items;
-  for (size_t i = 0; i < joints_.size(); ++i) items.push_back({joints_[i].id, data[i]});
+  const std::vector<dxl::Bytes>& goals = armed.ok() ? data : stop;
+  for (size_t i = 0; i < joints_.size(); ++i) items.push_back({joints_[i].id, goals[i]});
   Status status = Check(bus_->SyncWrite(address, size, items));
   return status.ok() ? armed : status;
 }

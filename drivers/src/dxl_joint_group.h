@@ -30,8 +30,10 @@ class DxlJointGroup final {
   // Torque off, EEPROM writes with read-back, RAM settings, Bus Watchdog armed.
   Status Configure(double t_s);
   Status SetTorque(bool on);
-  // One SYNC_WRITE; refused while a fault is latched.
-  Status WriteGoals(double t_s, uint16_t address, uint16_t size, const std::vector<dxl::Bytes>& data);
+  // One SYNC_WRITE; refused while a fault is latched. `stop` (same layout as `data`) goes out
+  // instead while the Bus Watchdog is not known to be armed on every joint.
+  Status WriteGoals(double t_s, uint16_t address, uint16_t size, const std::vector<dxl::Bytes>& data,
+                    const std::vector<dxl::Bytes>& stop);
   // One SYNC_READ of Present Velocity + Present Position; an Alert latches a hardware fault.
   Status ReadStates(double t_s, std::vector<DxlReading>* readings);
   Status Recover(double t_s);

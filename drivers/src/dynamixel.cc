@@ -144,7 +144,19 @@ Status DynamixelPanTilt::WriteRates(double t_s, double pan_radps, double tilt_ra
   }
   const bool velocity = options_.mode == JointMode::kVelocity;
   return group_->WriteGoals(t_s, velocity ? xs::kGoalVelocity : xs::kProfileVelocity,
-                            velocity ? 4 : 8, data);
+                            velocity ? 4 : 8, data, StopGoals());
+}
+
+std::vector<dxl::Bytes> DynamixelPanTilt::StopGoals() const {
+  if (options_.mode == JointMode::kVelocity) return {Le32(0), Le32(0)};
+  const double positions[2] = {last_.pan_rad, last_.tilt_rad};
+  std::vector<dxl::Bytes> stop;
+  for (int i = 0; i < 2; ++i) {
+    const internal::DxlJoint& joint = group_->joints()[i];
+    stop.push_back(Le32x2(joint.velocity_limit_units,
+                          std::clamp(xs::RadToTicks(positions[i]), joint.min_ticks, joint.max_ticks)));
+  }
+  return stop;
 }
 
 Status DynamixelPanTilt::CommandRates(double t_s, double pan_radps, double tilt_radps) {
@@ -188,7 +200,7 @@ Status DynamixelPanTilt::CommandPositions(double t_s, double pan_rad, double til
   std::vector<dxl::Bytes> data = {
       Le32x2(xs::RadpsToVelocityUnits(l.pan.max_rate_radps), goal_ticks(joints[0], pan_rad)),
       Le32x2(xs::RadpsToVelocityUnits(l.tilt.max_rate_radps), goal_ticks(joints[1], tilt_rad))};
-  Status status = group_->WriteGoals(t_s, xs::kProfileVelocity, 8, data);
+  Status status = group_->WriteGoals(t_s, xs::kProfileVelocity, 8, data, StopGoals());
   if (status.ok()) {
     watchdog_.Feed(t_s);
     zeroed_by_watchdog_ = false;
@@ -290,7 +302,7 @@ Status DynamixelBase::SetTorque(double t_s, bool on) {
 Status DynamixelBase::WriteWheels(double t_s, const WheelRates& rates) {
   const int32_t left = options_.left_direction * xs::RadpsToVelocityUnits(rates.left_radps);
   const int32_t right = options_.right_direction * xs::RadpsToVelocityUnits(rates.right_radps);
-  return group_->WriteGoals(t_s, xs::kGoalVelocity, 4, {Le32(left), Le32(right)});
+  return group_->WriteGoals(t_s, xs::kGoalVelocity, 4, {Le32(left), Le32(right)}, {Le32(0), Le32(0)});
 }
 
 Status DynamixelBase::CommandVelocity(double t_s, double v_mps, double omega_radps) {

@@ -104,6 +104,19 @@ TEST(FaultsInTheLoop, LightCorruptionAndDroppedRepliesKeepTheRobotFollowing) {
   }
 }
 
+// A re-arm whose clear (0) arrived and whose new period was lost leaves that servo's watchdog
+// off: until a re-arm succeeds the drivers send a stop, not the goal (regression: on the full
+// 30 s circle at 1 % corrupted bytes a servo was driven 25 ms with its watchdog off).
+TEST(FaultsInTheLoop, FailedReArmsNeverLeaveAServoDrivenWithItsWatchdogOff) {
+  RunSettings settings;
+  const sim::Scenario circle = sim::LoadScenario("paper-circle", {});
+  settings.onset_s = DefaultOnset_s(circle);
+  const FaultResult r = RunFaultCase(circle, Case("corrupt-1pct"), settings);
+  EXPECT_GT(r.watchdog_rearms, 0u) << "the run did not exercise re-arming";
+  EXPECT_EQ(r.unguarded_drive_s, 0.0);
+  EXPECT_FALSE(r.stopped);
+}
+
 TEST(FaultsInTheLoop, SameSeedSameTable) {
   EXPECT_EQ(CsvRow(RunCase("corrupt-1pct")), CsvRow(Cached("corrupt-1pct")));
 }

@@ -55,6 +55,8 @@ class DynamixelPanTilt final : public PanTiltDriver {
 
  private:
   Status WriteRates(double t_s, double pan_radps, double tilt_radps);
+  // Velocity 0, or in position mode a hold where the joints were last read.
+  std::vector<dxl::Bytes> StopGoals() const;
 
   Options options_;
   std::unique_ptr<internal::DxlJointGroup> group_;
