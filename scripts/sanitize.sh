@@ -27,5 +27,5 @@ else
   cmake --build build-sanitize -j"$(nproc)" --target $suites
   # Only the suites' tests: the shell tests' programs are not built in this mode.
   ctest --test-dir build-sanitize --output-on-failure -j"$(nproc)" \
-    -E '^(follow_[a-z_]*|dxl_tools)\.'
+    -LE program
 fi

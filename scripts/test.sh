@@ -8,12 +8,11 @@
 # instead (quicker, no sanitizers).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# The programs' end-to-end tests (tests/apps/*.sh); sanitize.sh runs all the others.
-program_tests='^(follow_[a-z_]*|dxl_tools)\.'
 bash scripts/build.sh
 if [ "${PANTILT_SANITIZE_PASS:-1}" = 0 ]; then
   ctest --test-dir build --output-on-failure -j"$(nproc)"
   exit 0
 fi
-ctest --test-dir build --output-on-failure -j"$(nproc)" -R "$program_tests"
+# The programs' end-to-end tests (label `program`, tests/apps); sanitize.sh runs all the others.
+ctest --test-dir build --output-on-failure -j"$(nproc)" -L program
 bash scripts/sanitize.sh

@@ -53,13 +53,14 @@ double StoppingRate(double room_rad, double accel_radps2, double lookahead_s) {
 double SafeRate(double position_rad, double rate_radps, const JointLimits& limits,
                 double present_rate_radps) {
   double rate = std::clamp(rate_radps, -limits.max_rate_radps, limits.max_rate_radps);
-  const double D = limits.stop_lookahead_s;
+  const double lookahead_s = limits.stop_lookahead_s;
   const double present = std::isfinite(present_rate_radps) ? present_rate_radps : 0.0;
   // Travel already committed: the present rate carries on through the servo's dead time and lag.
-  const double room_up = limits.max_rad - position_rad - std::max(present, 0.0) * D;
-  const double room_down = position_rad - limits.min_rad - std::max(-present, 0.0) * D;
-  if (rate > 0.0) rate = std::min(rate, StoppingRate(room_up, limits.max_accel_radps2, D));
-  if (rate < 0.0) rate = std::max(rate, -StoppingRate(room_down, limits.max_accel_radps2, D));
+  const double room_up = limits.max_rad - position_rad - std::max(present, 0.0) * lookahead_s;
+  const double room_down = position_rad - limits.min_rad - std::max(-present, 0.0) * lookahead_s;
+  const double accel = limits.max_accel_radps2;
+  if (rate > 0.0) rate = std::min(rate, StoppingRate(room_up, accel, lookahead_s));
+  if (rate < 0.0) rate = std::max(rate, -StoppingRate(room_down, accel, lookahead_s));
   return rate;
 }
 

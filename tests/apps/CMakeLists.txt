@@ -15,3 +15,8 @@ add_test(NAME follow_robot.dry_run
 add_test(NAME follow_track_eval.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_track_eval_test.sh
                  $<TARGET_FILE_DIR:follow_track>)
+
+# The programs' end-to-end tests carry the label `program`: scripts/test.sh runs them on the
+# Release build (ctest -L program) and scripts/sanitize.sh everything else (-LE program).
+get_property(program_tests DIRECTORY PROPERTY TESTS)
+set_tests_properties(${program_tests} PROPERTIES LABELS program)
