@@ -1,5 +1,6 @@
 add_library(pantilt_control
   src/command_limiter.cc
+  src/latency_compensation.cc
   src/servo_law.cc)
 add_library(pantilt::control ALIAS pantilt_control)
 target_include_directories(pantilt_control PUBLIC

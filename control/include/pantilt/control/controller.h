@@ -30,6 +30,9 @@ struct Observation {
   double odom_theta_rad = 0.0;
   double base_speed_mps = 0.0;
   double base_yaw_rate_radps = 0.0;
+  // The box's age: its image was captured this long before t_s (the encoders are at t_s).
+  // LatencyCompensatingController predicts it forward; other controllers take it as it is.
+  double age_s = 0.0;
 };
 
 struct Command {
