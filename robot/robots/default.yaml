@@ -66,6 +66,9 @@ controller:
   assumed_person_height_m: 1.8
   servo: {K1: 1, K2: 1, K3: 1, pan_deadband_rad: 0.5235987755982988, pan_to_yaw_gain_per_s: 0.1}
   saturation: uniform
+  # true: a box older than the control step is predicted to now through the encoder and
+  # odometry history (the threaded follow_robot delivers every box with its age)
+  latency_compensation: false
   lost_target: {policy: sweep, sweep_rate_radps: 0.3, image_margin_px: 0}
   estimation: {drift_feedforward: false, height: false, smooth_path: true, pixel_std_px: 2,
                height_prior_m: 1.7, height_prior_std_m: 0.3}

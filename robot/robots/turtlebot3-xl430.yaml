@@ -51,3 +51,7 @@ bus:
   port: /dev/ttyUSB0             # the U2D2; follow_robot --port overrides it
   baud_bps: 1000000
   latency_s: 0.02                # set the FTDI latency timer to 1 ms (echo 1 > .../latency_timer)
+controller:
+  # follow_robot's perception runs slower than control on a small computer: every box comes with
+  # its age, predicted to now through the encoders and odometry (robot/README.md)
+  latency_compensation: true

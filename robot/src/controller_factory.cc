@@ -4,6 +4,7 @@
 
 #include "pantilt/control/command_limiter.h"
 #include "pantilt/control/estimation/estimating_controller.h"
+#include "pantilt/control/latency_compensation.h"
 #include "pantilt/control/mpc/mpc_controller.h"
 #include "pantilt/control/servo_law.h"
 
@@ -40,6 +41,13 @@ std::unique_ptr<control::Controller> WithEstimators(std::unique_ptr<control::Con
   return std::make_unique<est::EstimatingController>(std::move(inner), o);
 }
 
+std::unique_ptr<control::Controller> WithLatencyCompensation(
+    std::unique_ptr<control::Controller> inner, const RobotConfig& c) {
+  if (!c.controller.latency_compensation) return inner;
+  return std::make_unique<control::LatencyCompensatingController>(
+      std::move(inner), control::LatencyCompensatingController::Options{ControllerModelFor(c)});
+}
+
 }  // namespace
 
 std::vector<std::string> ControllerNames() { return {"servo", "mpc", "mpc-ipopt", "mpc-ceres"}; }
@@ -63,7 +71,9 @@ std::unique_ptr<control::Controller> MakeController(const std::string& name,
   }
   auto safe = std::make_unique<control::SafeController>(std::move(inner), c.controller.limits,
                                                         c.camera);
-  return WithEstimators(std::move(safe), c);
+  // Inside the estimators (they date a box back by its latency themselves and see it as
+  // captured), around the limit layer (its lost-target and margin rules see the box predicted).
+  return WithEstimators(WithLatencyCompensation(std::move(safe), c), c);
 }
 
 }  // namespace pantilt::robot

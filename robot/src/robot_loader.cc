@@ -174,6 +174,7 @@ void ReadController(ConfigSection s, RobotConfig* config, Reader& r) {
                ? control::SaturationMode::kUniform
                : control::SaturationMode::kPerAxis;
   });
+  r.Flag(s, "latency_compensation", PANTILT_FIELD(controller.latency_compensation));
   ReadEstimation(s.Section("estimation"), config, r);
   ReadLostTarget(s.Section("lost_target"), config, r);
   s.RejectUnknownKeys();

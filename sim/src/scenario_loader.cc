@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "pantilt/models/data_paths.h"
+#include "pantilt/robot/checked_reader.h"
 #include "pantilt/robot/robot_loader.h"
 
 namespace pantilt::sim {
@@ -99,17 +100,23 @@ std::vector<WorldOccluder> ReadWorld(ConfigSection s, const RigSpec& rig) {
 
 SensorOptions ReadSensor(ConfigSection s) {
   SensorOptions o;
-  const std::string model = s.Choice("model", "ideal", {"ideal", "noisy", "vision"});
-  o.model = model == "ideal"   ? SensorModel::kIdeal
-            : model == "noisy" ? SensorModel::kNoisy
-                               : SensorModel::kVision;
-  o.noise_px = s.Number("noise_px", o.noise_px);
-  o.latency_s = s.Number("latency_s", o.latency_s);
-  o.dropout_prob = s.Number("dropout_prob", o.dropout_prob);
-  o.occlusions_s = s.Intervals("occlusions_s");
+  robot::CheckedReader<SensorOptions> r(
+      &o, [](const SensorOptions& x, std::string* why) { return x.IsValid(why); });
+#define PANTILT_SENSOR(member) [](SensorOptions& x) -> auto& { return x.member; }
+  r.Custom(s, "model", PANTILT_SENSOR(model), [&] {
+    const std::string model = s.Choice("model", "ideal", {"ideal", "noisy", "vision"});
+    return model == "ideal"   ? SensorModel::kIdeal
+           : model == "noisy" ? SensorModel::kNoisy
+                              : SensorModel::kVision;
+  });
+  r.Number(s, "noise_px", PANTILT_SENSOR(noise_px));
+  r.Number(s, "latency_s", PANTILT_SENSOR(latency_s));
+  r.Number(s, "rate_hz", PANTILT_SENSOR(rate_hz));
+  r.Number(s, "dropout_prob", PANTILT_SENSOR(dropout_prob));
+  r.Custom(s, "occlusions_s", PANTILT_SENSOR(occlusions_s), [&] { return s.Intervals("occlusions_s"); });
+#undef PANTILT_SENSOR
   s.RejectUnknownKeys();
-  std::string why;
-  if (!o.IsValid(&why)) s.Fail("model", why);
+  r.Check(s, "model");
   return o;
 }
 
@@ -192,7 +199,7 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   s.sensor = ReadSensor(root.Section("sensor"));
   // The tracker's latency is a property of the deployed pipeline, known as its noise is: the
   // height estimator dates each box back by it.
-  if (s.sensor.model == SensorModel::kNoisy && s.sensor.latency_s < 0.5) {
+  if (s.sensor.model != SensorModel::kIdeal && s.sensor.latency_s < 0.5) {
     s.controller.height.box_latency_s = s.sensor.latency_s;
   }
   ConfigSection metrics = root.Section("metrics");

@@ -42,11 +42,37 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed,
 
 Simulator::~Simulator() = default;
 
+const WorldState& Simulator::WorldAt(double t_s) const {
+  for (auto it = past_.rbegin(); it != past_.rend(); ++it) {
+    if (it->t_s <= t_s + 1e-9) return *it;
+  }
+  return past_.empty() ? state_ : past_.front();
+}
+
+Measurement Simulator::Perceive() {
+  const SensorOptions& o = scenario_.sensor;
+  const double t = state_.t_s;
+  // Deliveries are due at k / rate_hz (counted, so the schedule never drifts).
+  const bool due = !(o.rate_hz > 0.0) || deliveries_ == 0 ||
+                   t >= static_cast<double>(deliveries_) / o.rate_hz - 1e-9;
+  if (!due) return latest_;
+  ++deliveries_;
+  if (o.rate_hz > 0.0) {
+    // A rate at or above the control rate delivers every step, not a backlog.
+    deliveries_ = std::max(deliveries_, static_cast<std::int64_t>(std::floor(t * o.rate_hz + 1e-9)) + 1);
+  }
+  const double latency_s = scenario_.sensor.model == SensorModel::kIdeal ? 0.0 : o.latency_s;
+  latest_capture_t_s_ = t - latency_s;
+  latest_ = vision_ ? vision_->Measure(WorldAt(latest_capture_t_s_), frame_index_++)
+                    : sensor_.Measure(t);
+  return latest_;
+}
+
 control::Observation Simulator::Observe() {
-  const Measurement m =
-      vision_ ? vision_->Measure(state_, frame_index_++) : sensor_.Measure(state_.t_s);
+  const Measurement m = Perceive();
   control::Observation obs;
   obs.t_s = state_.t_s;
+  obs.age_s = m.valid ? std::max(0.0, state_.t_s - latest_capture_t_s_) : 0.0;
   obs.valid = m.valid;
   obs.score = m.score;
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -115,6 +141,12 @@ void Simulator::UpdateTruth() {
   seen.visible = f.visible && HiddenFraction(scenario_.occluders, camera_m, target.position_m(),
                                              target.body().height_m) <= kHiddenFractionNoBox;
   sensor_.Record(seen);
+  if (vision_ && scenario_.sensor.latency_s > 0.0) {
+    past_.push_back(state_);
+    while (past_.size() > 2 && past_[1].t_s < state_.t_s - scenario_.sensor.latency_s - 0.01) {
+      past_.pop_front();
+    }
+  }
 }
 
 }  // namespace pantilt::sim

@@ -110,6 +110,10 @@ struct ControllerSpec {
   // accelerations, joint ranges and the period come from the joints and the control rate.
   control::CommandLimits limits;
   control::mpc::MpcControllerOptions mpc;
+  // Latency compensation: a box older than the control step (Observation::age_s) is predicted
+  // to now through the encoder and odometry history (control::LatencyCompensatingController).
+  // Off by default, so the reference law stays the paper's.
+  bool latency_compensation = false;
   // Online estimation (off by default, so the reference law stays the paper's).
   bool drift_feedforward = false;
   bool estimate_height = false;

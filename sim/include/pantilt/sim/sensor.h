@@ -18,9 +18,14 @@ enum class SensorModel { kIdeal, kNoisy, kVision };
 
 struct SensorOptions {
   SensorModel model = SensorModel::kIdeal;
+  // noisy and vision (the perception pipeline of a real robot):
+  double latency_s = 0.0;  // the box describes the image this long ago (capture to delivery)
+  // Boxes delivered per second; between deliveries the controller gets the latest one again,
+  // older by then (Observation::age_s). 0, or a rate at or above the control rate: a box every
+  // control step.
+  double rate_hz = 0.0;
   // noisy only:
   double noise_px = 1.0;       // std of the Gaussian added to u, v and v2
-  double latency_s = 0.0;      // the box describes the image this long ago
   double dropout_prob = 0.0;   // chance per frame that the tracker reports nothing
   // both models: intervals [t0, t1] in which something hides the person
   std::vector<std::pair<double, double>> occlusions_s;

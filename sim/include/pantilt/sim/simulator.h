@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <vector>
 
 #include <Eigen/Core>
@@ -48,6 +49,10 @@ class Simulator final {
  private:
   void StepPhysics();
   void UpdateTruth();
+  // The perception pipeline: a new box when one is due (sensor.rate_hz), describing the world
+  // sensor.latency_s ago; else the latest again.
+  Measurement Perceive();
+  const WorldState& WorldAt(double t_s) const;
 
   Scenario scenario_;
   double physics_dt_s_;
@@ -59,6 +64,10 @@ class Simulator final {
   std::unique_ptr<VisionSensor> vision_;  // sensor.model == vision
   std::uint64_t frame_index_ = 0;
   WorldState state_;
+  std::deque<WorldState> past_;  // the rendered camera's latency: recent world states
+  std::int64_t deliveries_ = 0;  // boxes delivered so far (sensor.rate_hz)
+  Measurement latest_;
+  double latest_capture_t_s_ = 0.0;
 };
 
 }  // namespace pantilt::sim
