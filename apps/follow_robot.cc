@@ -1,12 +1,17 @@
-// follow_robot: the deployment loop. Camera (a V4L2 device or a video file) -> detector ->
-// FlowTrack++ -> controller (any of follow_sim's, configured by a robot file) -> Dynamixel
-// drivers, at a fixed control rate, with the drivers' limits and watchdogs, a clean stop on
-// SIGINT, a trace.csv like the simulator's plus frames.csv with the frame timestamps.
+// follow_robot: the deployment program. Four threads: camera capture (a V4L2 device, or a video
+// file delivered at its frame rate) -> perception (detector + FlowTrack++ on the latest frame, as
+// fast as it can) -> control (any of follow_sim's controllers, configured by a robot file, at the
+// fixed rate, each box with its age) -> bus I/O (Dynamixel drivers: the newest command out, the
+// encoders back), with the drivers' limits and watchdogs and a clean stop on SIGINT. Writes
+// trace.csv like the simulator's, control.csv (every step), frames.csv (every perceived frame,
+// capture to command) and summary.json (each stage's timing figures).
 // It links the robot layer and perception only. --dry-run starts the emulated bus
 // (dxl_bus_emulator, beside this program) on a pty and drives it like a real one.
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
+#include <time.h>
 
 #include <atomic>
 #include <chrono>
@@ -14,6 +19,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
+#include <map>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -28,6 +35,7 @@
 #include "pantilt/perception/tracker_config.h"
 #include "pantilt/robot/controller_factory.h"
 #include "pantilt/robot/dynamixel_robot.h"
+#include "pantilt/robot/pipeline.h"
 #include "pantilt/robot/robot_loader.h"
 #include "pantilt/robot/trace.h"
 
@@ -37,7 +45,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace pantilt;
-using Clock = std::chrono::steady_clock;
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
@@ -57,7 +64,6 @@ struct Args {
   std::string tracker = "default";
 };
 
-double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
 cv::VideoCapture OpenCamera(const std::string& input) {
   cv::VideoCapture cap;
@@ -120,12 +126,292 @@ void Check(const drivers::Status& status) {
   if (!status.ok()) throw std::runtime_error("dynamixel " + status.message());
 }
 
+double ThreadCpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// The messages between the stages.
+struct CapturedFrame {
+  cv::Mat bgr;
+  std::uint64_t index = 0;
+  double capture_t_s = 0.0;
+  double video_ms = 0.0;  // the camera's (or file's) own timestamp
+};
+struct CommandMessage {
+  control::Command command;
+  std::optional<std::uint64_t> frame;  // the frame whose box the command was computed from
+};
+
+// One perceived frame: frames.csv.
+struct PerceivedFrame {
+  std::uint64_t index = 0;
+  double capture_t_s = 0.0, video_ms = 0.0, start_t_s = 0.0, end_t_s = 0.0;
+  std::uint64_t skipped_before = 0;  // captured frames perception never saw (it was busy)
+  std::string state;
+  bool has_box = false;
+};
+
+// One control step: control.csv.
+struct StepRecord {
+  double tick_s = 0.0, woke_t_s = 0.0, compute_ms = 0.0, box_age_ms = kNaN;
+  bool overrun = false;
+  std::optional<std::uint64_t> frame;
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+};
+
+// The figures of each stage thread, filled by that thread only.
+struct StageReport {
+  robot::StageTiming timing;
+  double cpu_s = 0.0;
+  std::string priority = "normal";
+  nlohmann::ordered_json Json() const {
+    nlohmann::ordered_json j = timing.Json();
+    j["thread_cpu_s"] = cpu_s;
+    j["priority"] = priority;
+    return j;
+  }
+};
+
+std::string RealTime(int priority) {
+  std::string why;
+  if (robot::RequestRealTimePriority(priority, &why)) return "SCHED_FIFO " + std::to_string(priority);
+  return "normal (SCHED_FIFO refused: " + why + ")";
+}
+
+// The four stages. Each thread owns its report and its records; the mailboxes are all they
+// share. Control runs at the fixed rate; capture at the camera's (a video file at its frame
+// rate, as a camera would deliver it); perception as fast as it can on the latest frame; the bus
+// thread writes each newest command and reads the encoders back.
+class Pipeline {
+ public:
+  Pipeline(const robot::RobotConfig& config, control::Controller* controller,
+           cv::VideoCapture* camera, bool pace_as_camera, perception::TrackPipeline* tracker,
+           robot::DynamixelRobot* motors, std::optional<cv::VideoWriter>* video, double duration_s,
+           const fs::path& out_dir)
+      : config_(config), controller_(controller), camera_(camera), pace_(pace_as_camera),
+        tracker_(tracker), motors_(motors), video_(video), duration_s_(duration_s),
+        control_csv_(out_dir / "control.csv") {
+    if (!control_csv_) throw std::runtime_error("cannot write " + (out_dir / "control.csv").string());
+    control_csv_ << "step,tick_s,wake_late_ms,compute_ms,overrun,frame,box_age_ms\n";
+  }
+
+  void Run() {
+    readings_.Put(motors_->Read(clock_.Now_s()));
+    std::thread capture([&] { Capture(); });
+    std::thread perceive([&] { Perceive(); });
+    std::thread bus([&] { Bus(); });
+    control_.priority = RealTime(60);
+    robot::PeriodicLoop loop(&clock_, config_.control_period_s());
+    const double cpu0 = ThreadCpu_s();
+    loop.Run([&](double tick) { return ControlStep(tick); });
+    control_.cpu_s = ThreadCpu_s() - cpu0;
+    control_.timing = loop.timing();
+    wake_late_ms_ = loop.wake_late_ms();
+    stop_ = true;
+    commands_.Close();
+    bus.join();
+    capture.join();
+    perceive.join();
+    for (std::size_t i = 0; i < steps_.size(); ++i) steps_[i].overrun = i < overrun_flags_.size() && overrun_flags_[i];
+  }
+
+  double now_s() const { return clock_.Now_s(); }
+  const std::vector<robot::TraceRow>& rows() const { return rows_; }
+  nlohmann::ordered_json Summary() const;
+  void WriteFramesCsv(const fs::path& path) const;
+
+ private:
+  void Capture() {
+    capture_.priority = "normal";
+    const double cpu0 = ThreadCpu_s();
+    const double fps = camera_->get(cv::CAP_PROP_FPS);
+    const double frame_period_s = pace_ && fps > 0.0 ? 1.0 / fps : 0.0;
+    const double t0 = clock_.Now_s();
+    cv::Mat frame;
+    for (std::uint64_t k = 0; !stop_ && !g_stop; ++k) {
+      if (frame_period_s > 0.0) clock_.SleepUntil(t0 + static_cast<double>(k) * frame_period_s);
+      const double start = clock_.Now_s();
+      if (!camera_->read(frame) || frame.empty()) break;  // end of the video, or the camera died
+      const double captured = clock_.Now_s();
+      if (frame.cols != config_.camera.width_px || frame.rows != config_.camera.height_px) {
+        cv::resize(frame, frame, cv::Size(config_.camera.width_px, config_.camera.height_px));
+      }
+      frames_.Put(CapturedFrame{frame.clone(), k, captured, camera_->get(cv::CAP_PROP_POS_MSEC)});
+      capture_.timing.Add(start, clock_.Now_s() - start);
+    }
+    frames_.Close();
+    capture_.cpu_s = ThreadCpu_s() - cpu0;
+  }
+
+  void Perceive() {
+    const double cpu0 = ThreadCpu_s();
+    std::uint64_t seen = 0;
+    while (auto next = frames_.WaitNewer(seen)) {
+      if (stop_) break;
+      CapturedFrame& f = next->first;
+      PerceivedFrame row{f.index, f.capture_t_s, f.video_ms, clock_.Now_s(), 0.0,
+                         next->second - seen - 1, "", false};
+      seen = next->second;
+      const perception::TrackPipelineResult track = tracker_->Update(f.bgr);
+      row.end_t_s = clock_.Now_s();
+      tracked_.Put(robot::TrackedFrame{f.index, f.capture_t_s, BoxOf(track), track.score});
+      row.state = track.state;
+      row.has_box = track.box_px.has_value();
+      perception_.timing.Add(row.start_t_s, row.end_t_s - row.start_t_s);
+      perceived_.push_back(row);
+      if (*video_) {
+        if (track.box_px) cv::rectangle(f.bgr, *track.box_px, cv::Scalar(0, 255, 0), 2);
+        cv::putText(f.bgr, track.state, {10, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.7, {0, 0, 255}, 2);
+        (*video_)->write(f.bgr);
+      }
+    }
+    perception_.cpu_s = ThreadCpu_s() - cpu0;
+    perception_done_ = true;
+  }
+
+  bool ControlStep(double tick) {
+    const double t = clock_.Now_s();
+    if (g_stop || (duration_s_ > 0.0 && t >= duration_s_) || perception_done_) return false;
+    const auto readings = readings_.Latest();
+    const auto tracked = tracked_.Latest();
+    std::optional<robot::TrackedFrame> frame;
+    if (tracked) frame = tracked->first;
+    const control::Observation obs =
+        robot::ObservationAt(config_, t, frame, readings ? readings->first : robot::ActuatorReadings{});
+    const control::Command cmd = controller_->Compute(obs);
+    CommandMessage message{cmd, std::nullopt};
+    if (frame) message.frame = frame->frame;
+    commands_.Put(message);
+    const double done = clock_.Now_s();
+    StepRecord row;
+    row.tick_s = tick;
+    row.woke_t_s = t;
+    row.compute_ms = 1e3 * (done - t);
+    row.frame = message.frame;
+    if (frame && obs.valid) row.box_age_ms = 1e3 * obs.age_s;
+    rows_.push_back(robot::ObservedTraceRow(config_, obs, cmd, controller_->diagnostics(), row.compute_ms));
+    overrun_flags_.push_back(done > tick + config_.control_period_s());
+    control_csv_ << steps_.size() << ',' << tick << ',' << 1e3 * (t - tick) << ',' << row.compute_ms
+                 << ',' << overrun_flags_.back() << ',';
+    if (row.frame) control_csv_ << *row.frame;
+    control_csv_ << ',' << row.box_age_ms << '\n';
+    if (steps_.size() % 20 == 0) control_csv_.flush();  // a SIGINT'd run keeps what it did
+    steps_.push_back(row);
+    return true;
+  }
+
+  void Bus() {
+    bus_.priority = RealTime(59);
+    const double cpu0 = ThreadCpu_s();
+    std::uint64_t seen = 0;
+    std::optional<std::uint64_t> last_frame;
+    while (auto next = commands_.WaitNewer(seen)) {
+      skipped_commands_ += next->second - seen - 1;
+      seen = next->second;
+      const double start = clock_.Now_s();
+      (void)motors_->Command(start, next->first.command);  // a refused command stops the motors
+      const double written = clock_.Now_s();
+      readings_.Put(motors_->Read(written));
+      bus_.timing.Add(start, clock_.Now_s() - start);
+      const auto& frame = next->first.frame;
+      if (frame && frame != last_frame) first_command_t_s_.emplace_back(*frame, written);
+      last_frame = frame;
+    }
+    bus_.cpu_s = ThreadCpu_s() - cpu0;
+  }
+
+  const robot::RobotConfig& config_;
+  control::Controller* controller_;
+  cv::VideoCapture* camera_;
+  bool pace_;
+  perception::TrackPipeline* tracker_;
+  robot::DynamixelRobot* motors_;
+  std::optional<cv::VideoWriter>* video_;
+  double duration_s_;
+  std::ofstream control_csv_;
+  robot::SteadyClock clock_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> perception_done_{false};
+  robot::Mailbox<CapturedFrame> frames_;
+  robot::Mailbox<robot::TrackedFrame> tracked_;
+  robot::Mailbox<CommandMessage> commands_;
+  robot::Mailbox<robot::ActuatorReadings> readings_;
+  StageReport capture_, perception_, control_, bus_;
+  std::vector<double> wake_late_ms_;
+  std::vector<PerceivedFrame> perceived_;                        // perception thread
+  std::vector<StepRecord> steps_;                                // control thread
+  std::vector<bool> overrun_flags_;                               // control thread
+  std::vector<robot::TraceRow> rows_;                             // control thread
+  std::vector<std::pair<std::uint64_t, double>> first_command_t_s_;  // bus thread
+  std::uint64_t skipped_commands_ = 0;                            // bus thread
+};
+
+// Capture to the first command computed from that frame's box reaching the bus, per frame.
+std::map<std::uint64_t, double> FirstCommands(const std::vector<std::pair<std::uint64_t, double>>& v) {
+  std::map<std::uint64_t, double> out;
+  for (const auto& [frame, t] : v) out.emplace(frame, t);
+  return out;
+}
+
+void Pipeline::WriteFramesCsv(const fs::path& path) const {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+  out << "frame,capture_t_s,video_ms,perceive_start_t_s,perceive_end_t_s,track_ms,skipped_before,"
+         "tracker_state,has_box,first_command_t_s,capture_to_command_ms\n";
+  const auto commanded = FirstCommands(first_command_t_s_);
+  for (const PerceivedFrame& f : perceived_) {
+    out << f.index << ',' << f.capture_t_s << ',' << f.video_ms << ',' << f.start_t_s << ','
+        << f.end_t_s << ',' << 1e3 * (f.end_t_s - f.start_t_s) << ',' << f.skipped_before << ','
+        << f.state << ',' << f.has_box << ',';
+    const auto it = commanded.find(f.index);
+    if (it != commanded.end()) out << it->second << ',' << 1e3 * (it->second - f.capture_t_s);
+    else out << ',';  // superseded by a newer box before a control step took it
+    out << '\n';
+  }
+}
+
+nlohmann::ordered_json Pipeline::Summary() const {
+  const auto commanded = FirstCommands(first_command_t_s_);
+  std::vector<double> latency_ms, age_ms, track_ms;
+  std::uint64_t skipped = 0;
+  for (const PerceivedFrame& f : perceived_) {
+    const auto it = commanded.find(f.index);
+    if (it != commanded.end()) latency_ms.push_back(1e3 * (it->second - f.capture_t_s));
+    skipped += f.skipped_before;
+  }
+  for (const StepRecord& s : steps_) {
+    if (std::isfinite(s.box_age_ms)) age_ms.push_back(s.box_age_ms);
+  }
+  nlohmann::ordered_json j;
+  j["capture_to_command_ms_p50"] = robot::QuantileJson(latency_ms, 0.5);
+  j["capture_to_command_ms_p99"] = robot::QuantileJson(latency_ms, 0.99);
+  j["capture_to_command_ms_max"] = robot::QuantileJson(latency_ms, 1.0);
+  j["box_age_at_control_ms_p50"] = robot::QuantileJson(age_ms, 0.5);
+  j["box_age_at_control_ms_p99"] = robot::QuantileJson(age_ms, 0.99);
+  const auto rate = perception_.timing.rate_hz();
+  j["perception_rate_hz"] = rate ? nlohmann::json(*rate) : nlohmann::json(nullptr);
+  j["frames_captured"] = capture_.timing.cycles();
+  j["frames_perceived"] = perceived_.size();
+  j["frames_skipped_by_perception"] = skipped;
+  j["commands_skipped_by_bus"] = skipped_commands_;
+  nlohmann::ordered_json control = control_.Json();
+  control["wake_late_ms_p99"] = robot::QuantileJson(wake_late_ms_, 0.99);
+  j["control"] = control;
+  j["capture"] = capture_.Json();
+  j["perception"] = perception_.Json();
+  j["bus"] = bus_.Json();
+  return j;
+}
+
 int Run(const Args& args) {
   const robot::RobotConfig config = robot::LoadRobotConfig(args.robot, args.overrides);
   auto controller = robot::MakeController(args.controller, config);
   cv::VideoCapture camera = OpenCamera(args.input);
-  perception::TrackPipeline pipeline(cv::Size(config.camera.width_px, config.camera.height_px),
-                                     perception::ParseTrackerConfig(args.tracker).tracker);
+  const bool device = args.input.find_first_not_of("0123456789") == std::string::npos;
+  perception::TrackPipeline tracker(cv::Size(config.camera.width_px, config.camera.height_px),
+                                    perception::ParseTrackerConfig(args.tracker).tracker);
   const std::string port_path = !args.port.empty() ? args.port : config.bus.port;
   if (!args.dry_run && port_path.empty()) {
     throw std::runtime_error("give --port PATH (or bus.port in the robot file) or --dry-run");
@@ -148,61 +434,21 @@ int Run(const Args& args) {
   for (const std::string& line : motors.start_log()) spdlog::info("{}", line);
   std::optional<cv::VideoWriter> video;
   if (!args.video.empty()) {
-    video.emplace(args.video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), config.control_hz,
+    const double fps = camera.get(cv::CAP_PROP_FPS);
+    video.emplace(args.video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+                  fps > 0.0 ? fps : config.control_hz,
                   cv::Size(config.camera.width_px, config.camera.height_px));
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
 
-  const double period_s = config.control_period_s();
-  const auto start = Clock::now();
-  std::vector<robot::TraceRow> rows;
-  std::ofstream frames(fs::path(args.out_dir) / "frames.csv");
-  frames << "t,frame,frame_timestamp_ms,capture_ms,track_ms,control_ms,loop_ms,overrun\n";
-  std::vector<double> loop_ms;
-  int overruns = 0;
-  cv::Mat frame;
-  const auto period = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(period_s));
-  auto next_tick = start;
-  for (std::int64_t k = 0; !g_stop; ++k) {
-    // A late step is not made up for: the schedule restarts from now, so one slow frame does
-    // not make every later step late.
-    next_tick = std::max(next_tick + period, Clock::now());
-    const double t_s = std::chrono::duration<double>(Clock::now() - start).count();
-    if (args.duration_s > 0.0 && t_s >= args.duration_s) break;
-    const auto t0 = Clock::now();
-    if (!camera.read(frame) || frame.empty()) break;  // end of the video, or the camera died
-    if (frame.cols != config.camera.width_px || frame.rows != config.camera.height_px) {
-      cv::resize(frame, frame, cv::Size(config.camera.width_px, config.camera.height_px));
-    }
-    const auto t1 = Clock::now();
-    const perception::TrackPipelineResult track = pipeline.Update(frame);
-    const auto t2 = Clock::now();
-    const control::Observation obs =
-        robot::MakeObservation(config, t_s, BoxOf(track), track.score, motors.Read(t_s));
-    const control::Command cmd = controller->Compute(obs);
-    (void)motors.Command(t_s, cmd);  // a refused command leaves the motors stopped
-    const auto t3 = Clock::now();
-    rows.push_back(
-        robot::ObservedTraceRow(config, obs, cmd, controller->diagnostics(), Ms(t3 - t2)));
-    if (video) {
-      if (track.box_px) cv::rectangle(frame, *track.box_px, cv::Scalar(0, 255, 0), 2);
-      cv::putText(frame, track.state, {10, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.7, {0, 0, 255}, 2);
-      video->write(frame);
-    }
-    const auto t4 = Clock::now();
-    const bool overrun = t4 > next_tick;
-    overruns += overrun;
-    loop_ms.push_back(Ms(t4 - t0));
-    frames << t_s << ',' << k << ',' << camera.get(cv::CAP_PROP_POS_MSEC) << ',' << Ms(t1 - t0)
-           << ',' << Ms(t2 - t1) << ',' << Ms(t3 - t2) << ',' << Ms(t4 - t0) << ',' << overrun
-           << '\n';
-    std::this_thread::sleep_until(next_tick);
-  }
+  // The motors' clock starts again at zero here: the bring-up's times are its own.
+  Pipeline pipeline(config, controller.get(), &camera, !device, &tracker, &motors, &video,
+                    args.duration_s, args.out_dir);
+  pipeline.Run();
   // Clean stop: zero velocity through the drivers (the limit layer ramps nothing here: a stop
-  // is what the motors must do now), then the torque policy.
-  const double t_end = rows.empty() ? 0.0 : rows.back().t_s + period_s;
+  // is what the motors must do now), then the torque policy. Every stage thread has ended.
+  const double t_end = pipeline.now_s();
   (void)motors.Command(t_end, control::Command{});
   const bool final_stop_sent = !motors.failures().last_command_failed;
   if (args.torque_off_on_exit) (void)motors.Release(t_end);
@@ -217,25 +463,33 @@ int Run(const Args& args) {
   }
   {
     std::ofstream trace(fs::path(args.out_dir) / "trace.csv");
-    robot::WriteTraceCsv(rows, trace);
+    if (!trace) throw std::runtime_error("cannot write trace.csv in " + args.out_dir);
+    robot::WriteTraceCsv(pipeline.rows(), trace);
   }
-  std::sort(loop_ms.begin(), loop_ms.end());
-  auto pct = [&](double p) -> nlohmann::json {
-    if (loop_ms.empty()) return nullptr;
-    return loop_ms[static_cast<std::size_t>(p * (loop_ms.size() - 1))];
-  };
+  pipeline.WriteFramesCsv(fs::path(args.out_dir) / "frames.csv");
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const nlohmann::ordered_json figures = pipeline.Summary();
   nlohmann::ordered_json summary = {
       {"input", args.input}, {"robot", config.robot_source}, {"controller", controller->name()},
-      {"steps", rows.size()}, {"control_hz", config.control_hz},
+      {"steps", pipeline.rows().size()}, {"control_hz", config.control_hz},
+      {"latency_compensation", config.controller.latency_compensation},
       {"stopped_by_signal", g_stop.load()}, {"final_stop_sent", final_stop_sent},
-      {"loop_ms_p50", pct(0.5)}, {"loop_ms_p99", pct(0.99)},
-      {"loop_ms_max", loop_ms.empty() ? nlohmann::json(nullptr) : nlohmann::json(loop_ms.back())},
-      {"overruns", overruns}, {"dry_run", args.dry_run}, {"failed_commands", failures.commands},
-      {"failed_torque_changes", failures.torque_changes}};
+      {"overruns", figures["control"]["overruns"]}, {"dry_run", args.dry_run},
+      {"failed_commands", failures.commands}, {"failed_torque_changes", failures.torque_changes}};
+  summary.update(figures);
+  summary["process_cpu_s"] = usage.ru_utime.tv_sec + 1e-6 * usage.ru_utime.tv_usec +
+                             usage.ru_stime.tv_sec + 1e-6 * usage.ru_stime.tv_usec;
+  double load[3] = {0, 0, 0};
+  if (getloadavg(load, 3) == 3) summary["load_average"] = {load[0], load[1], load[2]};
   std::ofstream(fs::path(args.out_dir) / "summary.json") << summary.dump(2) << "\n";
-  std::cout << rows.size() << " control steps, loop p50 " << pct(0.5).dump() << " ms, p99 "
-            << pct(0.99).dump() << " ms, " << overruns << " overruns; wrote " << args.out_dir
-            << "\n";
+  const auto& c = figures["control"];
+  std::cout << pipeline.rows().size() << " control steps at " << c["rate_hz"].dump() << " Hz, "
+            << c["overruns"].dump() << " overruns, period jitter p99 " << c["jitter_ms_p99"].dump()
+            << " ms; perception " << figures["perception_rate_hz"].dump()
+            << " Hz; capture to command p50 " << figures["capture_to_command_ms_p50"].dump()
+            << " ms, p99 " << figures["capture_to_command_ms_p99"].dump() << " ms; wrote "
+            << args.out_dir << "\n";
   return final_stop_sent ? 0 : 1;
 }
 

@@ -10,7 +10,24 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
   --out "$out/render" --no-plots > /dev/null || fail "could not render the input video"
 "$bin_dir/follow_robot" --input "$out/camera.avi" --robot default --dry-run --duration 5 \
   --video "$out/overlay.avi" --out "$out/robot" > "$out/robot.txt" || fail "follow_robot failed"
-for f in trace.csv frames.csv summary.json; do [ -s "$out/robot/$f" ] || fail "missing $f"; done
+for f in trace.csv frames.csv control.csv summary.json; do [ -s "$out/robot/$f" ] || fail "missing $f"; done
+# The threaded pipeline's figures: every stage's rate, capture to command, perception rate.
+python3 - "$out/robot/summary.json" "$out/robot/frames.csv" <<'PY' || fail "summary.json / frames.csv figures"
+import csv, json, sys
+s = json.load(open(sys.argv[1]))
+for stage in ("control", "capture", "perception", "bus"):
+    assert s[stage]["cycles"] > 0, stage
+assert abs(s["control"]["nominal_period_ms"] - 25.0) < 1e-9
+assert s["perception_rate_hz"] > 0 and s["frames_perceived"] > 10
+assert 0 < s["capture_to_command_ms_p50"] <= s["capture_to_command_ms_p99"]
+rows = list(csv.DictReader(open(sys.argv[2])))
+assert len(rows) == s["frames_perceived"]
+lat = [float(r["capture_to_command_ms"]) for r in rows if r["capture_to_command_ms"]]
+assert lat and all(x > 0 for x in lat)
+# capture < perception start < end < the first command using the box
+r = next(r for r in rows if r["first_command_t_s"])
+assert float(r["capture_t_s"]) <= float(r["perceive_start_t_s"]) <= float(r["perceive_end_t_s"]) <= float(r["first_command_t_s"])
+PY
 [ -s "$out/overlay.avi" ] || fail "no overlay video"
 head -1 "$out/robot/trace.csv" | grep -q "^t,u_px,v_px,v2_px,h_px" || fail "trace.csv is not the simulator's format"
 rows=$(($(wc -l < "$out/robot/trace.csv") - 1))
@@ -42,7 +59,7 @@ grep -q "bring-up: head at the start pose" "$out/lost.err" || fail "no bring-up 
   --out "$out/interrupted" > /dev/null 2>&1 &
 robot=$!
 for _ in $(seq 400); do
-  [ -f "$out/interrupted/frames.csv" ] && [ "$(wc -l < "$out/interrupted/frames.csv")" -gt 10 ] && break
+  [ -f "$out/interrupted/control.csv" ] && [ "$(wc -l < "$out/interrupted/control.csv")" -gt 10 ] && break
   sleep 0.05
 done
 kill -INT "$robot"
