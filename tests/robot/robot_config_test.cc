@@ -204,3 +204,35 @@ TEST(CameraDistortion, ObservationsAreUndistortedBoxPoints) {
 
 }  // namespace
 }  // namespace pantilt::robot
+
+namespace pantilt::robot {
+namespace {
+
+// The drivers' BaseGeometry defaults (0.033 m, 0.16 m: another robot) never reach a robot: every
+// field the drivers use comes from the RobotConfig (DynamixelRobot builds its base only through
+// BaseOptionsFor). Each config value is changed alone and must show up in the geometry.
+TEST(RobotConfig, EveryBaseGeometryFieldComesFromTheConfig) {
+  RobotConfig c;
+  c.Derive();
+  const drivers::BaseGeometry drivers_default;
+  const drivers::BaseGeometry g = BaseOptionsFor(c).geometry;
+  EXPECT_EQ(g.wheel_radius_m, c.rig.wheels.wheel_radius_m);
+  EXPECT_EQ(g.track_width_m, c.rig.wheels.track_m);
+  EXPECT_NE(g.wheel_radius_m, drivers_default.wheel_radius_m);
+  EXPECT_NE(g.track_width_m, drivers_default.track_width_m);
+  auto changed = [&](auto edit) {
+    RobotConfig e = c;
+    edit(e);
+    e.Derive();
+    return BaseOptionsFor(e).geometry;
+  };
+  EXPECT_EQ(changed([](RobotConfig& e) { e.rig.wheels.wheel_radius_m = 0.05; }).wheel_radius_m, 0.05);
+  EXPECT_EQ(changed([](RobotConfig& e) { e.rig.wheels.track_m = 0.3; }).track_width_m, 0.3);
+  EXPECT_EQ(changed([](RobotConfig& e) { e.rig.base_speed.max_rate = 0.5; }).max_speed_mps, 0.5);
+  EXPECT_EQ(changed([](RobotConfig& e) { e.rig.base_yaw.max_rate = 1.5; }).max_yaw_rate_radps, 1.5);
+  EXPECT_NE(changed([](RobotConfig& e) { e.rig.wheels.wheel_speed_headroom = 1.5; }).max_wheel_radps,
+            g.max_wheel_radps);
+}
+
+}  // namespace
+}  // namespace pantilt::robot
