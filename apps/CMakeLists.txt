@@ -1,17 +1,29 @@
 # What every program shares (logging, error exit); no library of the project behind it, so that
 # follow_robot can use it without linking the simulator.
+# --version names the git revision of the build: git_revision.h is rewritten at build time, only
+# when the revision changed.
+set(PANTILT_REVISION_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/git_revision.h)
+add_custom_target(pantilt_git_revision
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                          -DOUT=${PANTILT_REVISION_HEADER} -P ${PROJECT_SOURCE_DIR}/cmake/write_version.cmake
+                  BYPRODUCTS ${PANTILT_REVISION_HEADER}
+                  COMMENT "git revision for --version")
 add_library(pantilt_cli STATIC cli_common.cc)
-target_include_directories(pantilt_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(pantilt_cli PUBLIC spdlog::spdlog PRIVATE pantilt_warnings)
+add_dependencies(pantilt_cli pantilt_git_revision)
+target_include_directories(pantilt_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                           PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_definitions(pantilt_cli PRIVATE PANTILT_VERSION="${PROJECT_VERSION}")
+target_link_libraries(pantilt_cli PUBLIC spdlog::spdlog CLI11::CLI11 PRIVATE pantilt_warnings)
 
-add_library(pantilt_app_support STATIC plot_runner.cc run_matrix.cc variant.cc sweep_spec.cc shard.cc)
+add_library(pantilt_app_support STATIC plot_runner.cc run_matrix.cc variant.cc sweep_spec.cc shard.cc
+            versions.cc)
 target_include_directories(pantilt_app_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pantilt_app_support PUBLIC pantilt::sim pantilt_cli PRIVATE yaml-cpp
-                      spdlog::spdlog pantilt_warnings)
+                      spdlog::spdlog PkgConfig::IPOPT Ceres::ceres pantilt_warnings)
 
 add_executable(follow_sim follow_sim.cc)
 target_link_libraries(follow_sim PRIVATE pantilt::sim pantilt_app_support CLI11::CLI11
-                      spdlog::spdlog pantilt_warnings)
+                      spdlog::spdlog nlohmann_json::nlohmann_json pantilt_warnings)
 
 add_executable(follow_compare follow_compare.cc)
 target_link_libraries(follow_compare PRIVATE pantilt::sim pantilt_app_support CLI11::CLI11

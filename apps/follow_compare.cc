@@ -7,6 +7,7 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -16,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "pantilt/sim/controller_factory.h"
 #include "pantilt/sim/scenario_loader.h"
 #include "cli_common.h"
 #include "plot_runner.h"
@@ -33,7 +35,7 @@ using json = nlohmann::ordered_json;
 struct RunKey {
   std::string scenario;
   const Variant* variant;
-  int seed;
+  std::uint64_t seed;
   fs::path dir;
 };
 
@@ -140,6 +142,7 @@ struct Args {
   std::vector<std::string> variant_files;
   std::string scenarios = "all";
   std::string seeds = "1";
+  double duration_s = 0.0;  // 0: each scenario's own
   int jobs = pantilt::apps::DefaultJobs();
   std::vector<std::string> overrides;
   std::string out_dir;
@@ -148,14 +151,57 @@ struct Args {
   bool no_progress = false;
 };
 
-int Run(const Args& args) {
+// A scenario of the matrix: what follow_sim is given, and the name its runs are filed under.
+struct ScenarioRef {
+  std::string arg;   // shipped name or file path
+  std::string name;  // the scenario's name (its file name unless it sets name:)
+};
+
+// Every scenario is loaded with the matrix's overrides before any run starts, so that a wrong
+// name, path or --set fails at once instead of as "every run failed".
+std::vector<ScenarioRef> ResolveScenarios(const Args& args) {
+  std::vector<ScenarioRef> out;
+  const std::vector<std::string> given = args.scenarios == "all"
+                                             ? pantilt::sim::ListScenarios()
+                                             : pantilt::apps::ParseList(args.scenarios, "--scenarios");
+  std::map<std::string, std::string> by_name;
+  for (const std::string& arg : given) {
+    const std::string name = pantilt::sim::LoadScenario(arg, args.overrides).name;
+    const auto [it, fresh] = by_name.emplace(name, arg);
+    if (!fresh) {
+      throw std::runtime_error("--scenarios: '" + it->second + "' and '" + arg +
+                               "' are both named '" + name + "'");
+    }
+    out.push_back({arg, name});
+  }
+  return out;
+}
+
+std::vector<Variant> ResolveVariants(const Args& args) {
   std::vector<Variant> variants;
-  for (const auto& c : pantilt::apps::SplitCommas(args.controllers)) variants.push_back({c, c, {}, "", {}});
+  for (const auto& c : pantilt::apps::ParseListOf(args.controllers, "--controllers",
+                                                  pantilt::sim::ControllerNames())) {
+    variants.push_back({c, c, {}, "", {}});
+  }
   for (const auto& f : args.variant_files) variants.push_back(ReadVariant(f));
-  const std::vector<std::string> scenarios =
-      args.scenarios == "all" ? pantilt::sim::ListScenarios() : pantilt::apps::SplitCommas(args.scenarios);
-  std::vector<int> seeds;
-  for (const auto& s : pantilt::apps::SplitCommas(args.seeds)) seeds.push_back(std::stoi(s));
+  std::set<std::string> labels;
+  const std::vector<std::string> known = pantilt::sim::ControllerNames();
+  for (const Variant& v : variants) {
+    if (std::find(known.begin(), known.end(), v.controller) == known.end()) {
+      throw std::runtime_error(v.source + ": unknown controller '" + v.controller + "'");
+    }
+    if (!labels.insert(v.label).second) {
+      throw std::runtime_error("two controllers are labelled '" + v.label +
+                               "' (a variant file's label: sets it)");
+    }
+  }
+  return variants;
+}
+
+int Run(const Args& args) {
+  const std::vector<Variant> variants = ResolveVariants(args);
+  const std::vector<ScenarioRef> scenarios = ResolveScenarios(args);
+  const std::vector<std::uint64_t> seeds = pantilt::apps::ParseSeeds(args.seeds, "--seeds");
   if (variants.empty() || scenarios.empty() || seeds.empty()) {
     throw std::runtime_error("nothing to run: give controllers, scenarios and seeds");
   }
@@ -165,16 +211,20 @@ int Run(const Args& args) {
   std::vector<SimJob> jobs;
   for (const auto& scenario : scenarios) {
     for (const auto& v : variants) {
-      for (int seed : seeds) {
-        const fs::path dir = out / "runs" / scenario / v.label / ("seed" + std::to_string(seed));
-        std::vector<std::string> argv = {"--scenario", scenario, "--controller", v.controller,
+      for (std::uint64_t seed : seeds) {
+        const fs::path dir =
+            out / "runs" / scenario.name / v.label / ("seed" + std::to_string(seed));
+        std::vector<std::string> argv = {"--scenario", scenario.arg, "--controller", v.controller,
                                          "--seed",     std::to_string(seed), "--out", dir.string(),
                                          "--no-plots"};
         if (args.timing) argv.push_back("--timing");
+        if (args.duration_s > 0.0) {
+          argv.insert(argv.end(), {"--duration", std::to_string(args.duration_s)});
+        }
         for (const auto& o : args.overrides) argv.insert(argv.end(), {"--set", o});
         // A variant file goes as it is, so that an error in it names the file and line.
         if (!v.source.empty()) argv.insert(argv.end(), {"--variant", v.source});
-        runs.push_back({scenario, &v, seed, dir});
+        runs.push_back({scenario.name, &v, seed, dir});
         jobs.push_back({argv, dir.string()});
       }
     }
@@ -206,9 +256,11 @@ int Run(const Args& args) {
   for (const auto& scenario : scenarios) {
     std::map<std::string, std::vector<json>> by_variant;
     for (std::size_t i = 0; i < runs.size(); ++i) {
-      if (runs[i].scenario == scenario) by_variant[runs[i].variant->label].push_back(summaries[i]);
+      if (runs[i].scenario == scenario.name) {
+        by_variant[runs[i].variant->label].push_back(summaries[i]);
+      }
     }
-    report << ScenarioTable(scenario, variants, by_variant);
+    report << ScenarioTable(scenario.name, variants, by_variant);
   }
   std::ofstream(out / "report.md") << report.str();
   std::cout << report.str();
@@ -222,16 +274,17 @@ int main(int argc, char** argv) {
   pantilt::apps::UseStderrLogger("follow_compare");
   Args args;
   CLI::App app{"Compare controllers over scenarios and seeds, in parallel processes."};
-  app.add_option("--controllers", args.controllers, "comma-separated controller names")
-      ->capture_default_str();
+  pantilt::apps::StandardFlags(app);
+  app.add_option("--controllers", args.controllers, "comma-separated controller names");
   app.add_option("--variant", args.variant_files,
                  "YAML file: controller, label, set {key: value} (repeatable)")
       ->check(CLI::ExistingFile);
-  app.add_option("--scenarios", args.scenarios, "comma-separated names, or all")
-      ->capture_default_str();
-  app.add_option("--seeds", args.seeds, "comma-separated seeds")->capture_default_str();
-  app.add_option("--jobs", args.jobs, "parallel processes")->check(CLI::PositiveNumber)
-      ->capture_default_str();
+  app.add_option("--scenarios", args.scenarios, "comma-separated names or YAML files, or all");
+  app.add_option("--seeds", args.seeds, "comma-separated seeds");
+  app.add_option("--duration", args.duration_s, "override every scenario's duration_s (0: its own)")
+      ->check(pantilt::apps::SecondsOrZero());
+  app.add_option("--jobs", args.jobs, "parallel processes")
+      ->check(pantilt::apps::IntegerRange(1, 1024));
   app.add_option("--set", args.overrides, "scenario override for every run (repeatable)");
   app.add_option("--out", args.out_dir, "output folder")->required();
   app.add_flag("--timing", args.timing, "measure solve times (results then vary run to run)");

@@ -4,12 +4,15 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include "pantilt/control/mpc/mpc_solver.h"
@@ -18,6 +21,7 @@
 #include "pantilt/sim/scenario_loader.h"
 #include "cli_common.h"
 #include "plot_runner.h"
+#include "versions.h"
 #include "variant.h"
 
 namespace {
@@ -32,7 +36,7 @@ struct Args {
   std::string sensor;
   std::string solver;
   double duration_s = 0.0;
-  long long seed = -1;
+  std::string seed;  // "": the scenario's
   std::vector<std::string> overrides;
   std::string variant_file;
   std::string out_dir;
@@ -46,10 +50,42 @@ struct Args {
   bool list = false;
 };
 
-void WriteFile(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) throw std::runtime_error("cannot write " + path.string());
+// Every digit of a double, so that an override means exactly the number given.
+std::string Exact(double x) {
+  std::ostringstream text;
+  text << std::setprecision(17) << x;
+  return text.str();
+}
+
+// Options that mean nothing for this run are an error, not a silent no-op.
+void RejectOptionsThatDoNotApply(const Args& args, const std::string& controller,
+                                 const sim::Scenario& scenario) {
+  if (!args.video.empty() && scenario.sensor.model != sim::SensorModel::kVision) {
+    throw std::invalid_argument("--video records the vision sensor's camera view: give --sensor "
+                                "vision (the scenario's sensor is not vision)");
+  }
+  if (!args.solver.empty() && controller != "mpc") {
+    throw std::invalid_argument("--solver picks the backend of --controller mpc; controller '" +
+                                controller + "' has none to pick");
+  }
+  if ((!args.port.empty() || args.baud_bps != 0) && args.drivers != "dynamixel") {
+    throw std::invalid_argument("--port and --baud apply to --drivers dynamixel only");
+  }
+}
+
+// What summary.json records about how the run was made, beside what the simulator reports.
+std::string WithRunRecord(const std::string& summary, const Args& args,
+                          const std::string& variant_label) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::parse(summary);
+  j["run"] = {{"drivers", args.drivers},
+              {"variant", variant_label.empty() ? nlohmann::ordered_json(nullptr)
+                                                : nlohmann::ordered_json(variant_label)},
+              {"variant_file", args.variant_file.empty()
+                                   ? nlohmann::ordered_json(nullptr)
+                                   : nlohmann::ordered_json(args.variant_file)},
+              {"version", apps::VersionText()},
+              {"libraries", apps::LibraryVersions()}};
+  return j.dump(2) + "\n";
 }
 
 int Run(const Args& args) {
@@ -60,23 +96,26 @@ int Run(const Args& args) {
   std::vector<std::string> overrides;
   robot::OverrideOrigins origins;  // a variant's keys name its file; a later --set wins
   std::string controller_name = args.controller;
+  std::string variant_label;
   if (!args.variant_file.empty()) {
     const apps::Variant variant = apps::ReadVariant(args.variant_file);
     controller_name = variant.controller;
+    variant_label = variant.label;
     overrides = variant.overrides;
     origins = variant.origins;
   }
   const std::size_t variant_count = overrides.size();
   if (!args.sensor.empty()) overrides.push_back("sensor.model=" + args.sensor);
   if (!args.solver.empty()) overrides.push_back("mpc.solver=" + args.solver);
-  if (args.duration_s > 0.0) overrides.push_back("duration_s=" + std::to_string(args.duration_s));
+  if (args.duration_s > 0.0) overrides.push_back("duration_s=" + Exact(args.duration_s));
   overrides.insert(overrides.end(), args.overrides.begin(), args.overrides.end());
   for (std::size_t i = variant_count; i < overrides.size(); ++i) {
     origins.erase(overrides[i].substr(0, overrides[i].find('=')));
   }
 
   sim::Scenario scenario = sim::LoadScenario(args.scenario, overrides, origins);
-  const std::uint64_t seed = args.seed >= 0 ? static_cast<std::uint64_t>(args.seed) : scenario.seed;
+  RejectOptionsThatDoNotApply(args, controller_name, scenario);
+  const std::uint64_t seed = args.seed.empty() ? scenario.seed : apps::ParseSeed(args.seed, "--seed");
   // Untimed runs must not depend on how fast this machine is: the MPC's wall-clock deadline is
   // lifted (iteration limits still bound each solve). --timing keeps the real deadline and its
   // fallbacks on late solves.
@@ -96,17 +135,34 @@ int Run(const Args& args) {
       return actuation;
     };
   }
-  fs::create_directories(args.out_dir);
-  if (!args.video.empty()) fs::create_directories(fs::absolute(args.video).parent_path());
+  // Results are staged and renamed only once the run has finished, so a run that fails leaves
+  // no trace or summary (and takes back the folder it made).
+  apps::OutputFolder out_folder(args.out_dir);
+  if (!args.video.empty()) {
+    fs::create_directories(fs::absolute(args.video).parent_path());
+    apps::RequireWritableFile(args.video, "--video");
+  }
+  // A vision run renders every frame (minutes for a 20 s scenario): show how far it got.
+  std::optional<apps::Progress> progress;
+  if (scenario.sensor.model == sim::SensorModel::kVision) {
+    progress.emplace("follow_sim: simulated", scenario.duration_s);
+    run.on_step = [&progress](double t_s) { progress->Update(t_s); };
+  }
   const sim::RunResult result = sim::RunClosedLoop(scenario, *controller, run);
+  if (progress) progress->Finish();
 
   const fs::path out(args.out_dir);
   {
-    std::ofstream trace(out / "trace.csv", std::ios::binary);
+    std::ofstream trace(out_folder.Stage("trace.csv"), std::ios::binary);
     sim::WriteTraceCsv(result.rows, trace);
-    if (!trace) throw std::runtime_error("cannot write " + (out / "trace.csv").string());
+    if (!trace.flush()) throw std::runtime_error("cannot write " + (out / "trace.csv").string());
   }
-  WriteFile(out / "summary.json", sim::SummaryJson(scenario, *controller, seed, result.metrics));
+  out_folder.Write("summary.json",
+                   WithRunRecord(sim::SummaryJson(scenario, *controller, seed, result.metrics),
+                                 args, variant_label));
+  // The plots of an earlier run would describe another trace.
+  out_folder.RemoveStale(apps::FollowSimPlots());
+  out_folder.Commit();
 
   const auto& m = result.metrics;
   // No visible step after settle_s: say so instead of printing NaN (or a zero that reads as
@@ -140,36 +196,38 @@ int main(int argc, char** argv) {
   Args args;
   CLI::App app{"Closed-loop simulation of a wheeled robot with a pan-tilt camera following a "
                "person (trace.csv, summary.json, plots)."};
-  app.add_option("--scenario", args.scenario, "shipped scenario name or YAML file")
-      ->capture_default_str();
+  pantilt::apps::StandardFlags(app);
+  app.add_option("--scenario", args.scenario, "shipped scenario name or YAML file");
   app.add_option("--controller", args.controller, "servo, mpc, mpc-ipopt or mpc-ceres")
-      ->capture_default_str();
+      ->check(CLI::IsMember(pantilt::sim::ControllerNames()));
   app.add_option("--solver", args.solver, "MPC backend for --controller mpc (sets mpc.solver)")
       ->check(CLI::IsMember({"ipopt", "ceres"}));
   app.add_option("--sensor", args.sensor, "override sensor.model")
       ->check(CLI::IsMember({"ideal", "noisy", "vision"}));
-  app.add_option("--duration", args.duration_s, "override duration_s (seconds)")
-      ->check(CLI::PositiveNumber);
+  app.add_option("--duration", args.duration_s, "override duration_s (default: the scenario's)")
+      ->check(pantilt::apps::PositiveSeconds())
+      ->default_str("");
   app.add_option("--seed", args.seed, "random seed (default: the scenario's)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(pantilt::apps::SeedValue());
   app.add_option("--set", args.overrides, "override any scenario key, e.g. person.height_m=1.5")
-      ->take_all();
+      ->take_all()
+      ->default_str("");
   app.add_option("--variant", args.variant_file,
                  "controller variant file (controller + set: {...}), e.g. follow_tune's best.yaml; "
                  "replaces --controller, --set still applies on top")
       ->check(CLI::ExistingFile);
-  app.add_option("--out", args.out_dir, "output folder");
+  app.add_option("--out", args.out_dir, "output folder (REQUIRED unless --list)");
   app.add_option("--drivers", args.drivers,
                  "sim: motor models; dynamixel: through the Dynamixel drivers over a serial bus "
                  "(an emulated bus in-process unless --port is given)")
-      ->check(CLI::IsMember({"sim", "dynamixel"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"sim", "dynamixel"}));
   app.add_option("--port", args.port, "serial port of an external Dynamixel bus (--drivers dynamixel)");
-  app.add_option("--baud", args.baud_bps, "baud rate for --port (default: the robot's bus.baud_bps)");
+  app.add_option("--baud", args.baud_bps, "baud rate for --port (default: the robot's bus.baud_bps)")
+      ->default_str("");
   app.add_option("--video", args.video,
                  "--sensor vision: write the camera view with box, score and tracker state (AVI)");
   app.add_option("--flow-frames", args.flow_frames, "--sensor vision: FlowTrack++ K (0: NanoTrack)")
-      ->capture_default_str();
+      ->check(pantilt::apps::IntegerRange(0, 64));
   app.add_flag("--no-plots", args.no_plots, "skip the PNG plots");
   app.add_flag("--timing", args.timing,
                "measure controller wall time per step (solve_ms; makes outputs differ run to run)");

@@ -35,7 +35,7 @@ def plot_scenario(out_dir, scenario, runs):
             summary = json.load(f)
         cam, H = summary["camera"], summary["H_px"]
         t = trace["t"]
-        curves = [trace["true_u_px"] - cam["cx"], trace["true_v_px"] - cam["cy"],
+        curves = [trace["true_u_px"] - cam["cx_px"], trace["true_v_px"] - cam["cy_px"],
                   trace["true_v_px"] - trace["true_v2_px"] - H, trace["V_r_mps"]]
         for ax, y in zip(axes.flat, curves):
             ax.plot(t, y, label=controller, linewidth=1.1)

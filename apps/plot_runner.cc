@@ -38,6 +38,8 @@ std::string FindPython() {
 
 }  // namespace
 
+std::vector<std::string> FollowSimPlots() { return {"figure5.png", "fig5_*.png", "paths.png"}; }
+
 void RunPlotScript(const std::string& script, const std::vector<std::string>& args) {
   std::string cmd = FindPython() + " " + Quote(FindScript(script).string());
   for (const auto& a : args) cmd += " " + Quote(a);

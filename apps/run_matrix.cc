@@ -13,6 +13,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "cli_common.h"
+
 extern char** environ;
 
 namespace pantilt::apps {
@@ -39,7 +41,12 @@ pid_t Spawn(const std::string& program, const SimJob& job) {
   return pid;
 }
 
+// A bar redrawn in place for a person watching; one line per finished run for a log file.
 void DrawProgress(std::size_t done, std::size_t total) {
+  if (!StderrIsTerminal()) {
+    if (done > 0) std::fprintf(stderr, "%zu/%zu runs done\n", done, total);
+    return;
+  }
   constexpr int kWidth = 30;
   const int filled = total == 0 ? kWidth : static_cast<int>(kWidth * done / total);
   std::fprintf(stderr, "\r[%.*s%*s] %zu/%zu runs", filled, "##############################",

@@ -79,6 +79,7 @@ RunResult RunClosedLoop(const Scenario& scenario, control::Controller& controlle
     sim.Apply(cmd);
     result.rows.push_back(MakeRow(sim, scenario, obs, cmd, solve_ms, controller.diagnostics()));
     sim.StepControlPeriod();
+    if (options.on_step) options.on_step(result.rows.back().t_s);
   }
   result.metrics = ComputeMetrics(scenario, result.rows, options.measure_time);
   return result;
@@ -169,9 +170,9 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
   nlohmann::ordered_json params;
   for (const auto& [key, value] : controller.Parameters()) params[key] = value;
   j["controller_params"] = params;
-  j["camera"] = {{"fx", s.camera.fx_px},         {"fy", s.camera.fy_px},
-                 {"cx", s.camera.cx_px},         {"cy", s.camera.cy_px},
-                 {"width", s.camera.width_px},   {"height", s.camera.height_px},
+  j["camera"] = {{"fx_px", s.camera.fx_px},       {"fy_px", s.camera.fy_px},
+                 {"cx_px", s.camera.cx_px},       {"cy_px", s.camera.cy_px},
+                 {"width_px", s.camera.width_px}, {"height_px", s.camera.height_px},
                  {"mount_height_m", s.rig.mount_height_m}};
   j["human_height_m"] = s.person.body.height_m;
   j["assumed_human_height_m"] = s.controller.assumed_person_height_m;

@@ -64,6 +64,8 @@ struct RunOptions {
   // Wall-clock timing of each controller call. Off by default: timings differ run to run, and
   // the outputs of an untimed run are byte-identical for the same arguments.
   bool measure_time = false;
+  // Called after each control step with the simulated time, for a progress display.
+  std::function<void(double t_s)> on_step;
 };
 
 RunResult RunClosedLoop(const Scenario& scenario, control::Controller& controller,
