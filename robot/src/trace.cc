@@ -31,6 +31,7 @@ TraceRow ObservedTraceRow(const RobotConfig& s, const control::Observation& obs,
   r.e_v2_px = r.h_px - s.H_px;
   r.true_u_px = r.true_v_px = r.true_v2_px = nan;
   r.valid = obs.valid;
+  r.in_image = obs.valid;
   r.visible = obs.valid;
   r.command = cmd;
   r.alpha_rad = obs.alpha_rad;
@@ -49,7 +50,12 @@ void WriteTraceCsv(const std::vector<TraceRow>& rows, std::ostream& out) {
          "visible,V_r_mps,omega_r_radps,omega_alpha_radps,omega_beta_radps,alpha_rad,beta_rad,"
          "robot_x_m,robot_y_m,robot_theta_rad,human_x_m,human_y_m,solve_ms,fallback,"
          "target_lost,limited,solver_status,iterations,drift_u_pxps,drift_v_pxps,drift_v2_pxps,"
-         "height_est_m,height_std_m,height_confident,height_applied_m\n";
+         "height_est_m,height_std_m,height_confident,height_applied_m,in_image";
+  const std::size_t others = rows.empty() ? 0 : rows.front().others_m.size();
+  for (std::size_t i = 0; i < others; ++i) {
+    out << ",other" << i << "_x_m,other" << i << "_y_m";
+  }
+  out << '\n';
   for (const TraceRow& r : rows) {
     const double fields[] = {r.t_s,        r.u_px,       r.v_px,        r.v2_px,
                              r.h_px,       r.e_u_px,     r.e_v_px,      r.e_v2_px,
@@ -80,6 +86,14 @@ void WriteTraceCsv(const std::vector<TraceRow>& rows, std::ostream& out) {
     }
     out << ',' << d.height_confident << ',';
     Put(out, d.height_applied_m);
+    out << ',' << r.in_image;
+    for (std::size_t i = 0; i < others; ++i) {
+      const bool known = i < r.others_m.size();
+      out << ',';
+      Put(out, known ? r.others_m[i].x() : std::numeric_limits<double>::quiet_NaN());
+      out << ',';
+      Put(out, known ? r.others_m[i].y() : std::numeric_limits<double>::quiet_NaN());
+    }
     out << '\n';
   }
 }

@@ -13,3 +13,6 @@ person:
   trajectory: {type: stop_and_go, start_m: [2.0, 0.0], heading_rad: 0.3, speed_mps: 0.6,
                walk_s: 4.0, stop_s: 2.0}
 sensor: {model: noisy, noise_px: 3.0, latency_s: 0.05, dropout_prob: 0.02}
+# The room fits the whole walk (the walk ends about 4 m short of the far wall).
+world:
+  room: {center_m: [8.0, 2.0], size_m: [28, 16]}

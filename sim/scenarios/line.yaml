@@ -8,3 +8,6 @@ robot:
 person:
   height_m: 1.8
   trajectory: {type: line, start_m: [1.7, 0.0], heading_rad: 0.4, speed_mps: 0.6}
+# The room fits the whole walk (the walk ends about 3 m short of the far wall).
+world:
+  room: {center_m: [5.5, 2.0], size_m: [20, 14]}

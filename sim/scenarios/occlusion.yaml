@@ -20,3 +20,6 @@ sensor:
   latency_s: 0.05
   dropout_prob: 0.01
   occlusions_s: [[6.0, 7.5], [14.0, 16.0]]
+# The room fits the whole walk (the walk ends about 4 m short of the far wall).
+world:
+  room: {center_m: [6.0, 2.0], size_m: [22, 16]}

@@ -12,3 +12,6 @@ person:
   trajectory: {type: random_walk, start_m: [3.0, 0.0], heading_rad: 0.0, speed_mps: 0.5,
                turn_rate_std_radps: 0.25}
 sensor: {model: noisy, noise_px: 3.0, latency_s: 0.05, dropout_prob: 0.02}
+# The room fits the whole walk (far walls stand in for the buildings: a 30 m walk from the start cannot reach them).
+world:
+  room: {center_m: [0.0, 0.0], size_m: [80, 80]}

@@ -21,6 +21,7 @@ TraceRow MakeRow(const Simulator& sim, const Scenario& s, const control::Observa
   r.true_u_px = w.target.image.u_px;
   r.true_v_px = w.target.image.v_px;
   r.true_v2_px = w.target.image.v2_px;
+  r.in_image = w.target.in_image;
   r.visible = w.target.visible;
   r.alpha_rad = w.rig.alpha_rad;
   r.beta_rad = w.rig.beta_rad;
@@ -29,6 +30,7 @@ TraceRow MakeRow(const Simulator& sim, const Scenario& s, const control::Observa
   r.robot_theta_rad = w.rig.theta_rad;
   r.human_x_m = w.people_m.front().x();
   r.human_y_m = w.people_m.front().y();
+  r.others_m.assign(w.people_m.begin() + 1, w.people_m.end());
   return r;
 }
 
@@ -114,7 +116,7 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
   m.timed = timed;
   const control::CommandLimits limits = CommandLimitsFor(s);
   double se_u = 0, se_v = 0, se_h = 0, effort = 0;
-  int settled_visible = 0, visible = 0;
+  int settled_in_image = 0, visible = 0;
   std::vector<double> solve;
   for (const TraceRow& r : rows) {
     const auto& c = r.command;
@@ -125,10 +127,10 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
     m.fallback_steps += r.diagnostics.fallback ? 1 : 0;
     m.lost_steps += r.diagnostics.target_lost ? 1 : 0;
     solve.push_back(r.solve_ms);
-    if (!r.visible) continue;
-    ++visible;
-    if (r.t_s < s.settle_s) continue;
-    ++settled_visible;
+    visible += r.visible ? 1 : 0;
+    // The image error is defined while the person is in the image, hidden or not.
+    if (!r.in_image || r.t_s < s.settle_s) continue;
+    ++settled_in_image;
     const double e_u = r.true_u_px - s.camera.cx_px;
     const double e_v = r.true_v_px - s.camera.cy_px;
     const double e_h = r.true_v_px - r.true_v2_px - s.H_px;
@@ -141,10 +143,10 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
     m.visible_fraction = static_cast<double>(visible) / static_cast<double>(rows.size());
     m.control_effort = effort / static_cast<double>(rows.size());
   }
-  if (settled_visible > 0) {
-    m.rms_e_u_px = std::sqrt(se_u / settled_visible);
-    m.rms_e_v_px = std::sqrt(se_v / settled_visible);
-    m.rms_e_h_px = std::sqrt(se_h / settled_visible);
+  if (settled_in_image > 0) {
+    m.rms_e_u_px = std::sqrt(se_u / settled_in_image);
+    m.rms_e_v_px = std::sqrt(se_v / settled_in_image);
+    m.rms_e_h_px = std::sqrt(se_h / settled_in_image);
   }
   if (timed) {
     m.solve_ms_p50 = Percentile(solve, 0.50);
@@ -173,6 +175,33 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
                  {"cx", s.camera.cx_px},         {"cy", s.camera.cy_px},
                  {"width", s.camera.width_px},   {"height", s.camera.height_px},
                  {"mount_height_m", s.rig.mount_height_m}};
+  // What a plot of the run needs to draw besides the trace: the hard limits and the world.
+  const control::CommandLimits limits = CommandLimitsFor(s);
+  j["limits"] = {{"pan_min_rad", limits.pan_min_rad},
+                 {"pan_max_rad", limits.pan_max_rad},
+                 {"tilt_min_rad", limits.tilt_min_rad},
+                 {"tilt_max_rad", limits.tilt_max_rad},
+                 {"max_speed_mps", limits.base_speed.max_rate},
+                 {"max_yaw_rate_radps", limits.base_yaw.max_rate},
+                 {"max_pan_rate_radps", limits.pan.max_rate},
+                 {"max_tilt_rate_radps", limits.tilt.max_rate}};
+  nlohmann::ordered_json occluders = nlohmann::ordered_json::array();
+  for (const WorldOccluder& o : s.occluders) {
+    occluders.push_back({{"center_m", {o.center_m.x(), o.center_m.y()}},
+                         {"size_m", {o.size_m.x(), o.size_m.y()}},
+                         {"height_m", o.height_m},
+                         {"yaw_rad", o.yaw_rad},
+                         {"color_rgb", o.color_rgb}});
+  }
+  nlohmann::ordered_json others = nlohmann::ordered_json::array();
+  for (const PersonSpec& p : s.others) others.push_back({{"height_m", p.body.height_m}});
+  j["world"] = {{"room",
+                 {{"center_m", {s.room.center_m.x(), s.room.center_m.y()}},
+                  {"size_m", {s.room.size_m.x(), s.room.size_m.y()}},
+                  {"wall_height_m", s.room.wall_height_m}}},
+                {"occluders", occluders},
+                {"others", others},
+                {"occlusions_s", s.sensor.occlusions_s}};
   j["human_height_m"] = s.person.body.height_m;
   j["assumed_human_height_m"] = s.controller.assumed_person_height_m;
   j["H_px"] = s.H_px;

@@ -25,6 +25,45 @@ bool WorldOccluder::IsValid(std::string* error) const {
   return true;
 }
 
+bool WorldRoom::IsValid(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error != nullptr) *error = why;
+    return false;
+  };
+  if (!center_m.allFinite()) return fail("center_m must be finite");
+  if (!(size_m.x() > 0.0 && size_m.y() > 0.0) || !size_m.allFinite()) {
+    return fail("size_m must be positive");
+  }
+  if (!(wall_height_m > 0.0) || !std::isfinite(wall_height_m)) {
+    return fail("wall_height_m must be positive");
+  }
+  return true;
+}
+
+bool WorldRoom::Contains(const Eigen::Vector2d& p, double margin_m) const {
+  const Eigen::Vector2d d = (p - center_m).cwiseAbs();
+  return d.x() <= 0.5 * size_m.x() - margin_m && d.y() <= 0.5 * size_m.y() - margin_m;
+}
+
+std::vector<WorldOccluder> WorldRoom::WallBoxes() const {
+  // Thin enough not to matter, thick enough for the slab test; outside, so that a person
+  // standing against a wall is not inside it.
+  constexpr double kThickness_m = 0.05;
+  const double hx = 0.5 * size_m.x(), hy = 0.5 * size_m.y();
+  const double t = kThickness_m;
+  auto wall = [&](double cx, double cy, double sx, double sy) {
+    WorldOccluder o;
+    o.center_m = center_m + Eigen::Vector2d(cx, cy);
+    o.size_m = {sx, sy};
+    o.height_m = wall_height_m;
+    return o;
+  };
+  return {wall(0.0, -hy - 0.5 * t, 2.0 * hx + 2.0 * t, t),
+          wall(0.0, hy + 0.5 * t, 2.0 * hx + 2.0 * t, t),
+          wall(-hx - 0.5 * t, 0.0, t, 2.0 * hy),
+          wall(hx + 0.5 * t, 0.0, t, 2.0 * hy)};
+}
+
 namespace {
 
 // A world point in the occluder's own frame: origin at its base centre, x along size_m.x().
@@ -133,6 +172,16 @@ bool Scenario::IsValid(std::string* error) const {
     if (!occluders[i].IsValid(&why)) return fail(which + why);
     // The simulator has no collisions; a camera starting inside a box would see nothing at all.
     if (occluders[i].Contains(camera_start)) return fail(which + "the robot starts inside it");
+  }
+  if (!room.IsValid(&why)) return fail("world.room: " + why);
+  if (!room.Contains({init.x_m, init.y_m})) return fail("world.room: the robot starts outside it");
+  if (!room.Contains(Person(person, Rng(0)).position_m())) {
+    return fail("world.room: the person starts outside it");
+  }
+  for (const auto& other : others) {
+    if (!room.Contains(Person(other, Rng(0)).position_m())) {
+      return fail("world.room: a person in 'others' starts outside it");
+    }
   }
   return true;
 }

@@ -85,16 +85,41 @@ WorldOccluder ReadOccluder(ConfigSection s) {
   return o;
 }
 
-std::vector<WorldOccluder> ReadWorld(ConfigSection s, const RigSpec& rig) {
-  std::vector<WorldOccluder> out;
+WorldRoom ReadRoom(ConfigSection s, const RigSpec& rig) {
+  WorldRoom room;
+  room.center_m = Point(s, "center_m", room.center_m);
+  room.size_m = Point(s, "size_m", room.size_m);
+  room.wall_height_m = s.Number("wall_height_m", room.wall_height_m);
+  s.RejectUnknownKeys();
+  if (!(room.size_m.x() > 0.0 && room.size_m.y() > 0.0)) s.Fail("size_m", "both sides must be positive");
+  if (!(room.wall_height_m > 0.0)) s.Fail("wall_height_m", "must be positive");
+  if (!room.Contains({rig.initial.x_m, rig.initial.y_m})) {
+    s.Fail("size_m", "the robot starts outside the room");
+  }
+  return room;
+}
+
+void ReadWorld(ConfigSection s, Scenario* scenario) {
+  const RigSpec& rig = scenario->rig;
   const Eigen::Vector3d camera_start(rig.initial.x_m, rig.initial.y_m, rig.mount_height_m);
   for (const ConfigSection& o : s.List("occluders")) {
-    out.push_back(ReadOccluder(o));
+    scenario->occluders.push_back(ReadOccluder(o));
     // The simulator has no collisions; a camera starting inside a box would see nothing at all.
-    if (out.back().Contains(camera_start)) o.Fail("center_m", "the robot starts inside it");
+    if (scenario->occluders.back().Contains(camera_start)) {
+      o.Fail("center_m", "the robot starts inside it");
+    }
+  }
+  scenario->room = ReadRoom(s.Section("room"), rig);
+  // A person who starts outside the walls would be hidden from the first frame on.
+  if (!scenario->room.Contains(Person(scenario->person, Rng(0)).position_m())) {
+    s.Fail("room", "the person starts outside the room");
+  }
+  for (const PersonSpec& other : scenario->others) {
+    if (!scenario->room.Contains(Person(other, Rng(0)).position_m())) {
+      s.Fail("room", "a person in 'others' starts outside the room");
+    }
   }
   s.RejectUnknownKeys();
-  return out;
 }
 
 SensorOptions ReadSensor(ConfigSection s) {
@@ -188,7 +213,7 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   s.person = ReadPerson(person);
   RequireAboveCamera(person, "height_m", s.person.body.height_m, s.rig.mount_height_m);
   for (const ConfigSection& other : root.List("others")) s.others.push_back(ReadPerson(other));
-  s.occluders = ReadWorld(root.Section("world"), s.rig);
+  ReadWorld(root.Section("world"), &s);
   s.sensor = ReadSensor(root.Section("sensor"));
   // The tracker's latency is a property of the deployed pipeline, known as its noise is: the
   // height estimator dates each box back by it.

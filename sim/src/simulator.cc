@@ -34,6 +34,8 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed,
     people_.emplace_back(scenario.others[i], root.Fork(kPeopleStream + 1 + i));
   }
   state_.rig = scenario.rig.initial;
+  blockers_ = scenario.occluders;
+  for (const WorldOccluder& wall : scenario.room.WallBoxes()) blockers_.push_back(wall);
   if (scenario.sensor.model == SensorModel::kVision) {
     vision_ = std::make_unique<VisionSensor>(scenario, seed, vision);
   }
@@ -105,15 +107,18 @@ void Simulator::UpdateTruth() {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     f.image = {nan, nan, nan, nan};
   }
-  f.visible = f.in_front && scenario_.camera.Contains(f.image.u_px, f.image.v_px) &&
-              scenario_.camera.Contains(f.image.head_u_px, f.image.v2_px);
-  // The world's occluders hide the person from the ideal and noisy sensors too (the rendered
-  // camera sees them itself); `visible` in the trace stays the geometric in-image flag.
+  f.in_image = f.in_front && scenario_.camera.Contains(f.image.u_px, f.image.v_px) &&
+               scenario_.camera.Contains(f.image.head_u_px, f.image.v2_px);
+  // The walls and occluders hide the person from every sensor model (the rendered camera draws
+  // them itself), by the one rule the ideal and noisy sensors use for their box.
   const Eigen::Vector3d camera_m =
       models::CameraCentreInWorld(state_.rig, scenario_.rig.mount_height_m);
+  const bool hidden = f.in_image && HiddenFraction(blockers_, camera_m, target.position_m(),
+                                                   target.body().height_m) > kHiddenFractionNoBox;
+  f.visible = f.in_image && !hidden && !sensor_.Occluded(f.t_s);
+  // The sensor applies its occlusion windows itself, after its latency.
   TrueFeatures seen = f;
-  seen.visible = f.visible && HiddenFraction(scenario_.occluders, camera_m, target.position_m(),
-                                             target.body().height_m) <= kHiddenFractionNoBox;
+  seen.visible = f.in_image && !hidden;
   sensor_.Record(seen);
 }
 

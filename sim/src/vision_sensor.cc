@@ -15,12 +15,16 @@
 namespace pantilt::sim {
 namespace {
 
-// A 20 m x 20 m room around the start, so the background has structure to track against, with
+// The scenario's room (world.room), so the background has structure to track against, with
 // the scenario's occluders in it.
 perception::WorldScene Room(const Scenario& s) {
   perception::WorldScene scene;
-  const double r = 10.0;
-  scene.walls = {{-r, -r, r, -r, 2.5}, {r, -r, r, r, 2.5}, {r, r, -r, r, 2.5}, {-r, r, -r, -r, 2.5}};
+  const double x0 = s.room.center_m.x() - 0.5 * s.room.size_m.x();
+  const double x1 = s.room.center_m.x() + 0.5 * s.room.size_m.x();
+  const double y0 = s.room.center_m.y() - 0.5 * s.room.size_m.y();
+  const double y1 = s.room.center_m.y() + 0.5 * s.room.size_m.y();
+  const double h = s.room.wall_height_m;
+  scene.walls = {{x0, y0, x1, y0, h}, {x1, y0, x1, y1, h}, {x1, y1, x0, y1, h}, {x0, y1, x0, y0, h}};
   for (const WorldOccluder& o : s.occluders) {
     perception::BoxOccluder box;
     box.x_m = o.center_m.x();

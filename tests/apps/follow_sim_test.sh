@@ -16,7 +16,7 @@ run --seed 4 --out "$out/c" --no-plots >/dev/null
 cmp -s "$out/a/trace.csv" "$out/c/trace.csv" && fail "a different seed gave the same noisy trace"
 
 header="$(head -1 "$out/a/trace.csv")"
-for col in t u_px v_px v2_px h_px e_u_px e_v_px e_v2_px true_u_px true_v_px true_v2_px visible \
+for col in t u_px v_px v2_px h_px e_u_px e_v_px e_v2_px true_u_px true_v_px true_v2_px visible in_image \
            V_r_mps omega_r_radps omega_alpha_radps omega_beta_radps alpha_rad beta_rad \
            robot_x_m robot_y_m robot_theta_rad human_x_m human_y_m solve_ms; do
   echo ",$header," | grep -q ",$col," || fail "trace.csv lacks column $col"

@@ -125,7 +125,7 @@ TEST(WorldOccluders, IdealSensorLosesThePersonBehindThePillar) {
     const Eigen::Vector3d eye(row.robot_x_m, row.robot_y_m, s.rig.mount_height_m);
     const double share = HiddenFraction(s.occluders, eye, {row.human_x_m, row.human_y_m},
                                         s.person.body.height_m);
-    if (!row.visible) continue;
+    if (!row.in_image) continue;
     EXPECT_EQ(row.valid, share <= kHiddenFractionNoBox) << "t = " << row.t_s;
     if (!row.valid) {
       ++hidden;
@@ -141,7 +141,7 @@ TEST(WorldOccluders, IdealSensorLosesThePersonBehindThePillar) {
   const Scenario open = LoadScenario("pillar", {"sensor.model=ideal", "world.occluders=[]"});
   auto c2 = MakeController("servo", open);
   for (const TraceRow& row : RunClosedLoop(open, *c2, RunOptions{}).rows) {
-    EXPECT_TRUE(row.valid || !row.visible) << "no pillar, t = " << row.t_s;
+    EXPECT_TRUE(row.valid || !row.in_image) << "no pillar, t = " << row.t_s;
   }
 }
 

@@ -6,6 +6,8 @@
 #include <iosfwd>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "pantilt/control/controller.h"
 #include "pantilt/robot/robot_config.h"
 
@@ -19,12 +21,16 @@ struct TraceRow {
   double u_px = 0.0, v_px = 0.0, v2_px = 0.0, h_px = 0.0;  // given to the controller; h = v - v2
   double e_u_px = 0.0, e_v_px = 0.0, e_v2_px = 0.0;        // eq6 on the given features
   double true_u_px = 0.0, true_v_px = 0.0, true_v2_px = 0.0;
-  bool valid = false;    // the observation was valid
-  bool visible = false;  // the person's centre and head top are inside the image
+  bool valid = false;     // the observation was valid
+  bool in_image = false;  // the person's centre and head top are inside the image
+  // In the image and not hidden by a wall, an occluder or an occlusion window (sim/README.md);
+  // on the robot, where nothing else is known, the observation's validity.
+  bool visible = false;
   control::Command command;
   double alpha_rad = 0.0, beta_rad = 0.0;  // true joint angles (encoders, on the robot)
   double robot_x_m = 0.0, robot_y_m = 0.0, robot_theta_rad = 0.0;
   double human_x_m = 0.0, human_y_m = 0.0;
+  std::vector<Eigen::Vector2d> others_m;  // everyone else in the scene (simulator only)
   double solve_ms = 0.0;
   control::Diagnostics diagnostics;
 };
@@ -34,6 +40,8 @@ TraceRow ObservedTraceRow(const RobotConfig& config, const control::Observation&
                           const control::Command& cmd, const control::Diagnostics& d,
                           double solve_ms);
 
+// The columns are fixed but for the trailing other<i>_x_m, other<i>_y_m pairs, one per entry of
+// the first row's others_m.
 void WriteTraceCsv(const std::vector<TraceRow>& rows, std::ostream& out);
 
 }  // namespace pantilt::robot

@@ -23,13 +23,15 @@ using robot::WriteTraceCsv;
 
 struct Metrics {
   double settle_s = 0.0;
-  // From the exact projections at visible steps after settle_s: what the robot achieved, not
+  // From the exact projections at in-image steps after settle_s (hidden or not: the error is
+  // defined while the person is in the image): what the robot achieved, not
   // what a noisy sensor claimed. NaN (null in summary.json) when no such step exists: a run
   // shorter than settle_s, or one that never saw the person, has no tracking error to report.
   double rms_e_u_px = std::numeric_limits<double>::quiet_NaN();
   double rms_e_v_px = std::numeric_limits<double>::quiet_NaN();
   double rms_e_h_px = std::numeric_limits<double>::quiet_NaN();  // h - H
-  double visible_fraction = std::numeric_limits<double>::quiet_NaN();  // whole run; NaN: no step
+  // Steps with `visible` (in the image and not hidden), whole run; NaN: no step.
+  double visible_fraction = std::numeric_limits<double>::quiet_NaN();
   double max_abs_alpha_rad = 0.0;
   int limit_violations = 0;       // steps with a command or joint beyond a hard limit
   int fallback_steps = 0;

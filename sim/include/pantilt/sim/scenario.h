@@ -30,6 +30,21 @@ struct WorldOccluder {
   bool Contains(const Eigen::Vector3d& p_world_m) const;
 };
 
+// The walls around the scene (world.room): an axis-aligned rectangle of walls standing on the
+// ground. The rendered camera draws them, and they hide whoever is on the other side from every
+// sensor model, as the occluders do.
+struct WorldRoom {
+  Eigen::Vector2d center_m{0.0, 0.0};
+  Eigen::Vector2d size_m{20.0, 20.0};  // along world X and Y
+  double wall_height_m = 2.5;
+
+  bool IsValid(std::string* error) const;
+  // At least margin_m inside every wall.
+  bool Contains(const Eigen::Vector2d& p_world_m, double margin_m = 0.0) const;
+  // The four walls as thin boxes just outside the rectangle (for the sight-line tests).
+  std::vector<WorldOccluder> WallBoxes() const;
+};
+
 // True when the straight segment between the two points passes through any occluder.
 bool SightBlocked(const std::vector<WorldOccluder>& occluders, const Eigen::Vector3d& from_m,
                   const Eigen::Vector3d& to_m);
@@ -40,8 +55,8 @@ double HiddenFraction(const std::vector<WorldOccluder>& occluders,
                       const Eigen::Vector3d& camera_centre_m, const Eigen::Vector2d& person_m,
                       double height_m);
 
-// The ideal and noisy sensors give no box while more than this share is hidden; the rendered
-// camera needs no rule, its tracker sees the pixels.
+// The ideal and noisy sensors give no box while more than this share is hidden (the rendered
+// camera needs no rule, its tracker sees the pixels), and the trace's `visible` is 0.
 constexpr double kHiddenFractionNoBox = 0.5;
 
 using robot::RigSpec;
@@ -58,6 +73,7 @@ struct Scenario : robot::RobotConfig {
   PersonSpec person;               // the one followed
   std::vector<PersonSpec> others;  // everyone else in the scene
   std::vector<WorldOccluder> occluders;  // world.occluders
+  WorldRoom room;                        // world.room
   SensorOptions sensor;
   double settle_s = 2.0;  // metrics ignore the transient before this time
 

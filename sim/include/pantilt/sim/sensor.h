@@ -32,7 +32,10 @@ struct SensorOptions {
 struct TrueFeatures {
   double t_s = 0.0;
   bool in_front = false;  // both points have an image
-  bool visible = false;   // both points inside the image
+  bool in_image = false;  // both points inside the image
+  // In the image and not hidden: no more than kHiddenFractionNoBox of the silhouette behind the
+  // room's walls and the occluders, and outside every sensor.occlusions_s window.
+  bool visible = false;
   models::PersonImage<double> image;
 };
 
@@ -51,10 +54,11 @@ class Sensor final {
   // Called at every physics step so latency is resolved at physics resolution.
   void Record(const TrueFeatures& truth);
   Measurement Measure(double t_s);
+  // Inside one of sensor.occlusions_s.
+  bool Occluded(double t_s) const;
 
  private:
   const TrueFeatures* Delayed(double t_s) const;
-  bool Occluded(double t_s) const;
 
   SensorOptions options_;
   models::PinholeCamera camera_;

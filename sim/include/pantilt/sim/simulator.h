@@ -55,6 +55,7 @@ class Simulator final {
   std::int64_t physics_step_ = 0;
   std::unique_ptr<Actuation> actuation_;
   std::vector<Person> people_;
+  std::vector<WorldOccluder> blockers_;  // the occluders and the room's walls
   Sensor sensor_;
   std::unique_ptr<VisionSensor> vision_;  // sensor.model == vision
   std::uint64_t frame_index_ = 0;
