@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "pantilt/sim/lost_accounting.h"
 #include "pantilt/sim/scenario_loader.h"
 #include "cli_common.h"
 #include "plot_runner.h"
@@ -38,6 +39,10 @@ struct RunKey {
 };
 
 // Metric columns of the report: summary key, header, whether larger is better.
+// Not a summary metric: the median of every re-acquisition time of all seeds' runs, pooled
+// (summary.json's reacquire_times_s), so that a seed with many outages weighs as many.
+constexpr const char* kPooledReacquireMedian = "pooled reacquire median";
+
 struct Column {
   const char* key;
   const char* header;
@@ -48,7 +53,11 @@ constexpr Column kColumns[] = {
     {"rms_e_h_px", "RMS e_h [px]", false},   {"visible_fraction", "visible", true},
     {"limit_violations", "violations", false}, {"control_effort", "effort", false},
     {"solve_ms_p50", "solve p50 [ms]", false}, {"solve_ms_p99", "solve p99 [ms]", false},
-    {"fallback_steps", "fallbacks", false}};
+    {"fallback_steps", "fallbacks", false},
+    {"no_box_in_view_fraction", "no box, in view", false},
+    {"out_of_image_fraction", "out of image", false},
+    {"out_of_reach_fraction", "out of reach", false},
+    {kPooledReacquireMedian, "re-acq p50 [s]", false}};
 
 std::string Format(double x) {
   if (!std::isfinite(x)) return "n/a";
@@ -66,8 +75,19 @@ json Metric(const json& summary, const std::string& key) {
   return v == metrics->end() ? json(nullptr) : *v;
 }
 
+double PooledReacquireMedian(const std::vector<json>& summaries) {
+  std::vector<double> times;
+  for (const json& s : summaries) {
+    const auto list = s.find("reacquire_times_s");
+    if (list == s.end() || !list->is_array()) continue;
+    for (const json& t : *list) times.push_back(t.get<double>());
+  }
+  return pantilt::sim::Median(times);
+}
+
 // Mean over seeds of one metric for one scenario and variant; NaN when not measured.
 double MeanMetric(const std::vector<json>& summaries, const char* key) {
+  if (std::string(key) == kPooledReacquireMedian) return PooledReacquireMedian(summaries);
   double sum = 0.0;
   int n = 0;
   for (const json& s : summaries) {
@@ -201,7 +221,10 @@ int Run(const Args& args) {
   std::ostringstream report;
   report << "# follow_compare\n\nMeans over seeds " << args.seeds
          << "; best value per column in bold. RMS errors from the exact projections after each "
-            "scenario's settle_s."
+            "scenario's settle_s. Lost time as shares of the run: no box while the person is in "
+            "the image, person out of the image, person out of reach (sim/README.md); re-acq "
+            "p50: median time from the person back in view to the first accepted box, over all "
+            "seeds' outages (n/a: none)."
          << (args.timing ? "" : " Solve times: run with --timing to measure them.") << '\n';
   for (const auto& scenario : scenarios) {
     std::map<std::string, std::vector<json>> by_variant;

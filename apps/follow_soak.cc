@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <map>
 #include <set>
@@ -44,10 +45,15 @@ struct Args {
 
 constexpr const char* kHeader =
     "scenario_seed,controller,exit_code,timed_out,steps,limit_violations,fallback_steps,"
-    "lost_steps,visible_fraction,rms_e_u_px";
-// The summary metrics soak.csv keeps, in its column order.
-constexpr const char* kMetrics[] = {"limit_violations", "fallback_steps", "lost_steps",
-                                    "visible_fraction", "rms_e_u_px"};
+    "lost_steps,visible_fraction,rms_e_u_px,no_box_in_view_steps,out_of_image_steps,"
+    "out_of_reach_steps,reacquire_missed,reacquire_times_s";
+// The summary metrics soak.csv keeps, in its column order. The last is summary.json's list of
+// re-acquisition times, its numbers joined by ';' (empty: none).
+constexpr const char* kMetrics[] = {"limit_violations",   "fallback_steps",     "lost_steps",
+                                    "visible_fraction",   "rms_e_u_px",         "no_box_in_view_steps",
+                                    "out_of_image_steps", "out_of_reach_steps", "reacquire_missed",
+                                    "reacquire_times_s"};
+constexpr const char* kReacquireTimes = "reacquire_times_s";
 constexpr std::size_t kMetricCount = std::size(kMetrics);
 
 // One line of soak.csv. The metric cells are kept as text (JSON numbers as follow_sim wrote
@@ -68,6 +74,19 @@ double MetricValue(const Row& r, const char* key) {
     if (std::string(kMetrics[c]) == key) return std::stod(r.metrics[c]);
   }
   throw std::logic_error(std::string("no soak metric ") + key);
+}
+
+std::vector<double> ReacquireTimes(const Row& r) {
+  std::vector<double> times;
+  const std::string& cell = r.metrics[kMetricCount - 1];
+  std::size_t start = 0;
+  while (start < cell.size()) {
+    std::size_t end = cell.find(';', start);
+    if (end == std::string::npos) end = cell.size();
+    times.push_back(std::stod(cell.substr(start, end - start)));
+    start = end + 1;
+  }
+  return times;
 }
 
 std::string CsvLine(const Row& r) {
@@ -109,8 +128,31 @@ Row ParseCsvLine(const std::string& line, const std::string& where) {
 struct Totals {
   int runs = 0, steps = 0, breaches = 0, crashes = 0, hangs = 0, fallbacks = 0;
   double lost_s = 0.0;
+  // Step counts of the three-way split (sim/include/pantilt/sim/lost_accounting.h).
+  long lost_steps = 0, no_box_in_view = 0, out_of_image = 0, out_of_reach = 0, missed = 0;
+  std::vector<double> reacquire_s;
   std::vector<const Row*> rows;
 };
+
+// A share of the finished runs' steps, in percent; n/a without steps.
+std::string Percent(long part, long whole) {
+  if (whole <= 0) return "n/a";
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(2) << 100.0 * static_cast<double>(part) / whole << " %";
+  return s.str();
+}
+
+// The p-quantile (nearest rank, linear between ranks) of the samples in seconds; n/a without.
+std::string Quantile(std::vector<double> v, double p) {
+  if (v.empty()) return "n/a";
+  std::sort(v.begin(), v.end());
+  const double rank = p * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(rank);
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(3) << v[lo] + (rank - static_cast<double>(lo)) * (v[hi] - v[lo]);
+  return s.str();
+}
 
 // Every seed's control rate, which turns lost steps into seconds (the generator is seeded, so a
 // merge finds the same rates as the runs had).
@@ -150,6 +192,13 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     t.breaches += static_cast<int>(MetricValue(r, "limit_violations"));
     t.fallbacks += static_cast<int>(MetricValue(r, "fallback_steps"));
     t.lost_s += lost_s(r);
+    t.lost_steps += static_cast<long>(MetricValue(r, "lost_steps"));
+    t.no_box_in_view += static_cast<long>(MetricValue(r, "no_box_in_view_steps"));
+    t.out_of_image += static_cast<long>(MetricValue(r, "out_of_image_steps"));
+    t.out_of_reach += static_cast<long>(MetricValue(r, "out_of_reach_steps"));
+    t.missed += static_cast<long>(MetricValue(r, "reacquire_missed"));
+    const std::vector<double> times = ReacquireTimes(r);
+    t.reacquire_s.insert(t.reacquire_s.end(), times.begin(), times.end());
   }
   std::ostringstream md;
   md << "| controller | runs | steps | invariant breaches | crashes | hangs | fallbacks | "
@@ -157,6 +206,19 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
   for (const auto& [name, t] : totals) {
     md << "| " << name << " | " << t.runs << " | " << t.steps << " | " << t.breaches << " | "
        << t.crashes << " | " << t.hangs << " | " << t.fallbacks << " | " << t.lost_s << " |\n";
+  }
+  md << "\nLost-person time split three ways (share of the finished runs' steps; "
+        "sim/README.md, *Lost time and re-acquisition*), and the re-acquisition times over all "
+        "outages of all runs:\n\n"
+        "| controller | lost | no box, person in view | person out of image | person out of "
+        "reach | re-acquisitions | median [s] | p90 [s] | max [s] | missed |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& [name, t] : totals) {
+    md << "| " << name << " | " << Percent(t.lost_steps, t.steps) << " | "
+       << Percent(t.no_box_in_view, t.steps) << " | " << Percent(t.out_of_image, t.steps) << " | "
+       << Percent(t.out_of_reach, t.steps) << " | " << t.reacquire_s.size() << " | "
+       << Quantile(t.reacquire_s, 0.5) << " | " << Quantile(t.reacquire_s, 0.9) << " | "
+       << Quantile(t.reacquire_s, 1.0) << " | " << t.missed << " |\n";
   }
   md << "\nWorst cases (most lost-person time; breaches and failures first; replay from the "
         "soak's folder):\n\n";
@@ -247,11 +309,15 @@ void WriteOutcome(const PendingRun& run, const apps::SimJobResult& result) {
 void ReadMetrics(const fs::path& run_dir, Row& row) {
   std::ifstream in(run_dir / "summary.json");
   if (row.exit_code != 0 || !in) return;
-  const json metrics = json::parse(in)["metrics"];
+  const json summary = json::parse(in);
+  const json& metrics = summary["metrics"];
   std::ifstream trace(run_dir / "trace.csv");
   row.steps = static_cast<int>(std::count(std::istreambuf_iterator<char>(trace),
                                           std::istreambuf_iterator<char>(), '\n')) - 1;
-  for (std::size_t c = 0; c < kMetricCount; ++c) row.metrics[c] = metrics[kMetrics[c]].dump();
+  for (std::size_t c = 0; c + 1 < kMetricCount; ++c) row.metrics[c] = metrics[kMetrics[c]].dump();
+  std::string times;
+  for (const json& t : summary[kReacquireTimes]) times += (times.empty() ? "" : ";") + t.dump();
+  row.metrics[kMetricCount - 1] = times;
   row.finished = true;
 }
 

@@ -1,6 +1,7 @@
 add_library(pantilt_sim
   src/closed_loop.cc
   src/dynamixel_actuation.cc
+  src/lost_accounting.cc
   src/motor_model_actuation.cc
   src/person.cc
   src/scenario.cc

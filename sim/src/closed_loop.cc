@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pantilt/sim/lost_accounting.h"
 #include "pantilt/sim/simulator.h"
 
 namespace pantilt::sim {
@@ -106,11 +107,38 @@ void HeightEstimationMetrics(double truth_m, const std::vector<TraceRow>& rows, 
   if (after > 0) m->height_covered_fraction = static_cast<double>(covered) / after;
 }
 
+// The three-way split as step counts and shares of the run, and the re-acquisition summary;
+// shares and times are null when there is nothing to divide by or no sample.
+void LostMetricsJson(const Metrics& m, nlohmann::ordered_json* metrics) {
+  const double steps = static_cast<double>(m.steps);
+  auto share = [&](int n) {
+    return steps > 0 ? nlohmann::ordered_json(n / steps) : nlohmann::ordered_json(nullptr);
+  };
+  auto time = [](double x) {
+    return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+  };
+  auto& j = *metrics;
+  j["lost_fraction"] = share(m.lost_steps);
+  j["no_box_in_view_steps"] = m.no_box_in_view_steps;
+  j["out_of_image_steps"] = m.out_of_image_steps;
+  j["out_of_reach_steps"] = m.out_of_reach_steps;
+  j["no_box_in_view_fraction"] = share(m.no_box_in_view_steps);
+  j["out_of_image_fraction"] = share(m.out_of_image_steps);
+  j["out_of_reach_fraction"] = share(m.out_of_reach_steps);
+  j["reacquisitions"] = m.reacquire_s.size();
+  j["reacquire_missed"] = m.reacquire_missed;
+  j["reacquire_s_median"] = time(Median(m.reacquire_s));
+  j["reacquire_s_max"] =
+      time(m.reacquire_s.empty() ? std::nan("")
+                                 : *std::max_element(m.reacquire_s.begin(), m.reacquire_s.end()));
+}
+
 }  // namespace
 
 Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, bool timed) {
   Metrics m;
   m.settle_s = s.settle_s;
+  m.steps = static_cast<int>(rows.size());
   m.timed = timed;
   const control::CommandLimits limits = CommandLimitsFor(s);
   double se_u = 0, se_v = 0, se_h = 0, effort = 0;
@@ -137,6 +165,12 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
     se_h += e_h * e_h;
   }
   HeightEstimationMetrics(s.person.body.height_m, rows, &m);
+  const LostAccounting lost = AccountLostTime(s, rows);
+  m.no_box_in_view_steps = lost.no_box_in_view_steps;
+  m.out_of_image_steps = lost.out_of_image_steps;
+  m.out_of_reach_steps = lost.out_of_reach_steps;
+  m.reacquire_s = lost.reacquire_s;
+  m.reacquire_missed = lost.reacquire_missed;
   if (!rows.empty()) {
     m.visible_fraction = static_cast<double>(visible) / static_cast<double>(rows.size());
     m.control_effort = effort / static_cast<double>(rows.size());
@@ -195,6 +229,7 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
                                     {"fallback_steps", m.fallback_steps},
                                     {"lost_steps", m.lost_steps},
                                     {"control_effort", m.control_effort}};
+  LostMetricsJson(m, &metrics);
   // Untimed runs write null rather than a made-up zero.
   for (const auto& [key, value] : {std::pair{"solve_ms_p50", m.solve_ms_p50},
                                    std::pair{"solve_ms_p99", m.solve_ms_p99},
@@ -202,6 +237,7 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
     metrics[key] = m.timed ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
   }
   j["metrics"] = metrics;
+  j["reacquire_times_s"] = m.reacquire_s;
   return j.dump(2) + "\n";
 }
 

@@ -11,6 +11,8 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 grep -q "^| servo | 50 | 30000 | 0 | 0 | 0 |" "$out/table.md" || fail "unexpected table: $(cat "$out/table.md")"
 [ "$(ls "$out/scenarios" | wc -l)" -eq 50 ] || fail "expected 50 replayable scenario files"
 grep -q "replay: \`follow_sim --scenario" "$out/table.md" || fail "no replay command for worst cases"
+grep -Eq "^\| servo \| [0-9.]+ % \| [0-9.]+ % \| [0-9.]+ % \| [0-9.]+ % \| [0-9]+ \| " "$out/table.md" \
+  || fail "no three-way lost-time table: $(cat "$out/table.md")"
 echo "follow_soak: 50 runs, all invariants held"
 
 # Shards: 0/2 and 1/2 merged equal the unsharded soak byte for byte.

@@ -23,6 +23,7 @@ using robot::WriteTraceCsv;
 
 struct Metrics {
   double settle_s = 0.0;
+  int steps = 0;
   // From the exact projections at visible steps after settle_s: what the robot achieved, not
   // what a noisy sensor claimed. NaN (null in summary.json) when no such step exists: a run
   // shorter than settle_s, or one that never saw the person, has no tracking error to report.
@@ -34,6 +35,12 @@ struct Metrics {
   int limit_violations = 0;       // steps with a command or joint beyond a hard limit
   int fallback_steps = 0;
   int lost_steps = 0;
+  // The lost-person time split three ways, and the re-acquisition times (lost_accounting.h).
+  int no_box_in_view_steps = 0;
+  int out_of_image_steps = 0;
+  int out_of_reach_steps = 0;
+  std::vector<double> reacquire_s;
+  int reacquire_missed = 0;
   double control_effort = 0.0;    // mean of V^2 + omega_r^2 + omega_alpha^2 + omega_beta^2
   // Height estimation (NaN when off). Applied: the height behind the controller's lambdas; raw:
   // the estimator's latest solve. within_5pct: from when on the applied height stays within 5 %
