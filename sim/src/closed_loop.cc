@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pantilt/sim/lost_accounting.h"
 #include "pantilt/sim/simulator.h"
 
 namespace pantilt::sim {
@@ -21,6 +22,7 @@ TraceRow MakeRow(const Simulator& sim, const Scenario& s, const control::Observa
   r.true_u_px = w.target.image.u_px;
   r.true_v_px = w.target.image.v_px;
   r.true_v2_px = w.target.image.v2_px;
+  r.in_image = w.target.in_image;
   r.visible = w.target.visible;
   r.alpha_rad = w.rig.alpha_rad;
   r.beta_rad = w.rig.beta_rad;
@@ -29,6 +31,7 @@ TraceRow MakeRow(const Simulator& sim, const Scenario& s, const control::Observa
   r.robot_theta_rad = w.rig.theta_rad;
   r.human_x_m = w.people_m.front().x();
   r.human_y_m = w.people_m.front().y();
+  r.others_m.assign(w.people_m.begin() + 1, w.people_m.end());
   return r;
 }
 
@@ -79,6 +82,7 @@ RunResult RunClosedLoop(const Scenario& scenario, control::Controller& controlle
     sim.Apply(cmd);
     result.rows.push_back(MakeRow(sim, scenario, obs, cmd, solve_ms, controller.diagnostics()));
     sim.StepControlPeriod();
+    if (options.on_step) options.on_step(result.rows.back().t_s);
   }
   result.metrics = ComputeMetrics(scenario, result.rows, options.measure_time);
   return result;
@@ -106,15 +110,42 @@ void HeightEstimationMetrics(double truth_m, const std::vector<TraceRow>& rows, 
   if (after > 0) m->height_covered_fraction = static_cast<double>(covered) / after;
 }
 
+// The three-way split as step counts and shares of the run, and the re-acquisition summary;
+// shares and times are null when there is nothing to divide by or no sample.
+void LostMetricsJson(const Metrics& m, nlohmann::ordered_json* metrics) {
+  const double steps = static_cast<double>(m.steps);
+  auto share = [&](int n) {
+    return steps > 0 ? nlohmann::ordered_json(n / steps) : nlohmann::ordered_json(nullptr);
+  };
+  auto time = [](double x) {
+    return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+  };
+  auto& j = *metrics;
+  j["lost_fraction"] = share(m.lost_steps);
+  j["no_box_in_view_steps"] = m.no_box_in_view_steps;
+  j["out_of_image_steps"] = m.out_of_image_steps;
+  j["out_of_reach_steps"] = m.out_of_reach_steps;
+  j["no_box_in_view_fraction"] = share(m.no_box_in_view_steps);
+  j["out_of_image_fraction"] = share(m.out_of_image_steps);
+  j["out_of_reach_fraction"] = share(m.out_of_reach_steps);
+  j["reacquisitions"] = m.reacquire_s.size();
+  j["reacquire_missed"] = m.reacquire_missed;
+  j["reacquire_s_median"] = time(Median(m.reacquire_s));
+  j["reacquire_s_max"] =
+      time(m.reacquire_s.empty() ? std::nan("")
+                                 : *std::max_element(m.reacquire_s.begin(), m.reacquire_s.end()));
+}
+
 }  // namespace
 
 Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, bool timed) {
   Metrics m;
   m.settle_s = s.settle_s;
+  m.steps = static_cast<int>(rows.size());
   m.timed = timed;
   const control::CommandLimits limits = CommandLimitsFor(s);
   double se_u = 0, se_v = 0, se_h = 0, effort = 0;
-  int settled_visible = 0, visible = 0;
+  int settled_in_image = 0, visible = 0;
   std::vector<double> solve;
   for (const TraceRow& r : rows) {
     const auto& c = r.command;
@@ -125,10 +156,10 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
     m.fallback_steps += r.diagnostics.fallback ? 1 : 0;
     m.lost_steps += r.diagnostics.target_lost ? 1 : 0;
     solve.push_back(r.solve_ms);
-    if (!r.visible) continue;
-    ++visible;
-    if (r.t_s < s.settle_s) continue;
-    ++settled_visible;
+    visible += r.visible ? 1 : 0;
+    // The image error is defined while the person is in the image, hidden or not.
+    if (!r.in_image || r.t_s < s.settle_s) continue;
+    ++settled_in_image;
     const double e_u = r.true_u_px - s.camera.cx_px;
     const double e_v = r.true_v_px - s.camera.cy_px;
     const double e_h = r.true_v_px - r.true_v2_px - s.H_px;
@@ -137,14 +168,20 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
     se_h += e_h * e_h;
   }
   HeightEstimationMetrics(s.person.body.height_m, rows, &m);
+  const LostAccounting lost = AccountLostTime(s, rows);
+  m.no_box_in_view_steps = lost.no_box_in_view_steps;
+  m.out_of_image_steps = lost.out_of_image_steps;
+  m.out_of_reach_steps = lost.out_of_reach_steps;
+  m.reacquire_s = lost.reacquire_s;
+  m.reacquire_missed = lost.reacquire_missed;
   if (!rows.empty()) {
     m.visible_fraction = static_cast<double>(visible) / static_cast<double>(rows.size());
     m.control_effort = effort / static_cast<double>(rows.size());
   }
-  if (settled_visible > 0) {
-    m.rms_e_u_px = std::sqrt(se_u / settled_visible);
-    m.rms_e_v_px = std::sqrt(se_v / settled_visible);
-    m.rms_e_h_px = std::sqrt(se_h / settled_visible);
+  if (settled_in_image > 0) {
+    m.rms_e_u_px = std::sqrt(se_u / settled_in_image);
+    m.rms_e_v_px = std::sqrt(se_v / settled_in_image);
+    m.rms_e_h_px = std::sqrt(se_h / settled_in_image);
   }
   if (timed) {
     m.solve_ms_p50 = Percentile(solve, 0.50);
@@ -169,10 +206,37 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
   nlohmann::ordered_json params;
   for (const auto& [key, value] : controller.Parameters()) params[key] = value;
   j["controller_params"] = params;
-  j["camera"] = {{"fx", s.camera.fx_px},         {"fy", s.camera.fy_px},
-                 {"cx", s.camera.cx_px},         {"cy", s.camera.cy_px},
-                 {"width", s.camera.width_px},   {"height", s.camera.height_px},
+  j["camera"] = {{"fx_px", s.camera.fx_px},       {"fy_px", s.camera.fy_px},
+                 {"cx_px", s.camera.cx_px},       {"cy_px", s.camera.cy_px},
+                 {"width_px", s.camera.width_px}, {"height_px", s.camera.height_px},
                  {"mount_height_m", s.rig.mount_height_m}};
+  // What a plot of the run needs to draw besides the trace: the hard limits and the world.
+  const control::CommandLimits limits = CommandLimitsFor(s);
+  j["limits"] = {{"pan_min_rad", limits.pan_min_rad},
+                 {"pan_max_rad", limits.pan_max_rad},
+                 {"tilt_min_rad", limits.tilt_min_rad},
+                 {"tilt_max_rad", limits.tilt_max_rad},
+                 {"max_speed_mps", limits.base_speed.max_rate},
+                 {"max_yaw_rate_radps", limits.base_yaw.max_rate},
+                 {"max_pan_rate_radps", limits.pan.max_rate},
+                 {"max_tilt_rate_radps", limits.tilt.max_rate}};
+  nlohmann::ordered_json occluders = nlohmann::ordered_json::array();
+  for (const WorldOccluder& o : s.occluders) {
+    occluders.push_back({{"center_m", {o.center_m.x(), o.center_m.y()}},
+                         {"size_m", {o.size_m.x(), o.size_m.y()}},
+                         {"height_m", o.height_m},
+                         {"yaw_rad", o.yaw_rad},
+                         {"color_rgb", o.color_rgb}});
+  }
+  nlohmann::ordered_json others = nlohmann::ordered_json::array();
+  for (const PersonSpec& p : s.others) others.push_back({{"height_m", p.body.height_m}});
+  j["world"] = {{"room",
+                 {{"center_m", {s.room.center_m.x(), s.room.center_m.y()}},
+                  {"size_m", {s.room.size_m.x(), s.room.size_m.y()}},
+                  {"wall_height_m", s.room.wall_height_m}}},
+                {"occluders", occluders},
+                {"others", others},
+                {"occlusions_s", s.sensor.occlusions_s}};
   j["human_height_m"] = s.person.body.height_m;
   j["assumed_human_height_m"] = s.controller.assumed_person_height_m;
   j["H_px"] = s.H_px;
@@ -195,6 +259,7 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
                                     {"fallback_steps", m.fallback_steps},
                                     {"lost_steps", m.lost_steps},
                                     {"control_effort", m.control_effort}};
+  LostMetricsJson(m, &metrics);
   // Untimed runs write null rather than a made-up zero.
   for (const auto& [key, value] : {std::pair{"solve_ms_p50", m.solve_ms_p50},
                                    std::pair{"solve_ms_p99", m.solve_ms_p99},
@@ -202,6 +267,7 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
     metrics[key] = m.timed ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
   }
   j["metrics"] = metrics;
+  j["reacquire_times_s"] = m.reacquire_s;
   return j.dump(2) + "\n";
 }
 
