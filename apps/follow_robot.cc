@@ -218,6 +218,7 @@ class Pipeline {
   }
 
   double now_s() const { return clock_.Now_s(); }
+  bool final_stop_sent() const { return final_stop_sent_; }
   const std::vector<robot::TraceRow>& rows() const { return rows_; }
   nlohmann::ordered_json Summary() const;
   void WriteFramesCsv(const fs::path& path) const;
@@ -310,15 +311,24 @@ class Pipeline {
     while (auto next = commands_.WaitNewer(seen)) {
       skipped_commands_ += next->second - seen - 1;
       seen = next->second;
+      // Encoders first: the drivers refuse a command on stale joint state, and control gets
+      // readings taken just before the command it will see applied.
       const double start = clock_.Now_s();
-      (void)motors_->Command(start, next->first.command);  // a refused command stops the motors
+      readings_.Put(motors_->Read(start));
+      (void)motors_->Command(clock_.Now_s(), next->first.command);  // refused: motors stopped
       const double written = clock_.Now_s();
-      readings_.Put(motors_->Read(written));
-      bus_.timing.Add(start, clock_.Now_s() - start);
+      bus_.timing.Add(start, written - start);
       const auto& frame = next->first.frame;
       if (frame && frame != last_frame) first_command_t_s_.emplace_back(*frame, written);
       last_frame = frame;
     }
+    // Clean stop, at once (not after perception has finished its frame): fresh readings, so that
+    // the drivers' stale-state check passes, then zero velocity (the limit layer ramps nothing
+    // here: a stop is what the motors must do now).
+    const double t = clock_.Now_s();
+    (void)motors_->Read(t);
+    (void)motors_->Command(t, control::Command{});
+    final_stop_sent_ = !motors_->failures().last_command_failed;
     bus_.cpu_s = ThreadCpu_s() - cpu0;
   }
 
@@ -346,6 +356,7 @@ class Pipeline {
   std::vector<robot::TraceRow> rows_;                             // control thread
   std::vector<std::pair<std::uint64_t, double>> first_command_t_s_;  // bus thread
   std::uint64_t skipped_commands_ = 0;                            // bus thread
+  bool final_stop_sent_ = false;                                  // bus thread
 };
 
 // Capture to the first command computed from that frame's box reaching the bus, per frame.
@@ -446,12 +457,13 @@ int Run(const Args& args) {
   Pipeline pipeline(config, controller.get(), &camera, !device, &tracker, &motors, &video,
                     args.duration_s, args.out_dir);
   pipeline.Run();
-  // Clean stop: zero velocity through the drivers (the limit layer ramps nothing here: a stop
-  // is what the motors must do now), then the torque policy. Every stage thread has ended.
+  // The bus thread has sent the final stop; every stage thread has ended. The torque policy.
   const double t_end = pipeline.now_s();
-  (void)motors.Command(t_end, control::Command{});
-  const bool final_stop_sent = !motors.failures().last_command_failed;
-  if (args.torque_off_on_exit) (void)motors.Release(t_end);
+  const bool final_stop_sent = pipeline.final_stop_sent();
+  if (args.torque_off_on_exit) {
+    (void)motors.Read(t_end);  // fresh state for the drivers' stale check
+    (void)motors.Release(t_end);
+  }
   const robot::ActuationFailures& failures = motors.failures();
   if (!final_stop_sent) {
     spdlog::error("the final stop did not reach the bus ({}); the servos stop by their Bus "
