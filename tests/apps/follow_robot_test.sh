@@ -42,15 +42,24 @@ awk -F, 'NR > 1 && ($14 > 0.8001 || $14 < -0.8001) {bad = 1} END {exit bad}' "$o
 grep -q '"stopped_by_signal": false' "$out/robot/summary.json" || fail "summary.json"
 grep -q '"final_stop_sent": true' "$out/robot/summary.json" || fail "the final stop of a healthy run not confirmed"
 # A bus that vanishes mid-run: the final stop cannot reach it, and the program says so (exit 1).
-"$bin_dir/dxl_bus_emulator" --ids 1,2 --wheel-ids 3,4 --link "$out/dxl" --vanish-after 3 --duration 20 \
+# The emulator is killed once the run is under way (control.csv growing), not after a fixed
+# time: on a loaded host the start-up alone can take longer than any fixed time.
+"$bin_dir/dxl_bus_emulator" --ids 1,2 --wheel-ids 3,4 --link "$out/dxl" --duration 60 \
   > "$out/emulator.log" 2>&1 &
 emulator=$!
 for _ in $(seq 100); do [ -e "$out/dxl" ] && break; sleep 0.05; done
-if "$bin_dir/follow_robot" --input "$out/camera.avi" --robot default --port "$out/dxl" --duration 5 \
-  --out "$out/lost" > /dev/null 2> "$out/lost.err"; then
+"$bin_dir/follow_robot" --input "$out/camera.avi" --robot default --port "$out/dxl" --duration 5 \
+  --out "$out/lost" > /dev/null 2> "$out/lost.err" &
+lost_run=$!
+for _ in $(seq 600); do
+  [ -f "$out/lost/control.csv" ] && [ "$(wc -l < "$out/lost/control.csv")" -gt 20 ] && break
+  sleep 0.05
+done
+kill -KILL "$emulator" 2>/dev/null || true
+wait "$emulator" 2>/dev/null || true
+if wait "$lost_run"; then
   fail "follow_robot exited 0 although its final stop never reached the bus"
 fi
-kill "$emulator" 2>/dev/null || true
 grep -q "final stop did not reach the bus" "$out/lost.err" || fail "no report of the lost final stop: $(cat "$out/lost.err")"
 grep -q '"final_stop_sent": false' "$out/lost/summary.json" || fail "summary.json does not record the lost stop"
 grep -q "bring-up: head at the start pose" "$out/lost.err" || fail "no bring-up on --port: $(cat "$out/lost.err")"
