@@ -18,7 +18,9 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "pantilt/sim/controller_factory.h"
 #include "pantilt/sim/scenario_generator.h"
+#include "pantilt/sim/scenario_loader.h"
 #include "cli_common.h"
 #include "run_matrix.h"
 #include "shard.h"
@@ -126,9 +128,12 @@ class ControlRates {
   std::map<std::uint64_t, double> hz_;
 };
 
+// Runs as printed from the soak's folder: the program by its full path (a soak's folder and a
+// merged one print the same, so the paths inside stay relative).
 std::string Replay(const Row& r) {
-  return "follow_sim --scenario scenarios/seed" + std::to_string(r.scenario_seed) +
-         ".yaml --controller " + r.controller + " --out runs/replay";
+  return (fs::path(apps::ExecutableDirectory()) / "follow_sim").string() +
+         " --scenario scenarios/seed" + std::to_string(r.scenario_seed) + ".yaml --controller " +
+         r.controller + " --out runs/replay";
 }
 
 std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
@@ -158,8 +163,8 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     md << "| " << name << " | " << t.runs << " | " << t.steps << " | " << t.breaches << " | "
        << t.crashes << " | " << t.hangs << " | " << t.fallbacks << " | " << t.lost_s << " |\n";
   }
-  md << "\nWorst cases (most lost-person time; breaches and failures first; replay from the "
-        "soak's folder):\n\n";
+  md << "\nWorst cases (most lost-person time; breaches and failures first; run each replay "
+        "command in the soak's folder):\n\n";
   for (const auto& [name, t] : totals) {
     std::vector<const Row*> worst = t.rows;
     auto badness = [&](const Row* r) {
@@ -186,8 +191,12 @@ struct Plan {
 };
 
 Plan MakePlan(const Args& args) {
-  Plan p{pantilt::apps::SplitCommas(args.controllers), {}};
+  Plan p{apps::ParseListOf(args.controllers, "--controllers", sim::ControllerNames()), {}};
   if (p.controllers.empty()) throw std::runtime_error("--controllers names no controller");
+  if (args.seed > apps::kMaxSeed - static_cast<std::uint64_t>(args.runs - 1)) {
+    throw std::runtime_error("--seed " + std::to_string(args.seed) + " with --runs " +
+                             std::to_string(args.runs) + " goes past the largest seed, 2^63-1");
+  }
   for (int k = 0; k < args.runs; ++k) p.seeds.push_back(args.seed + static_cast<std::uint64_t>(k));
   return p;
 }
@@ -312,7 +321,7 @@ std::vector<Row> RunShard(const Args& args, const Plan& plan, const apps::Shard&
 
 // The shards' rows, checked against the plan, in the plan's order.
 std::vector<Row> MergeShards(const Args& args, const Plan& plan) {
-  const std::vector<std::string> files = pantilt::apps::SplitCommas(args.merge);
+  const std::vector<std::string> files = pantilt::apps::ParseList(args.merge, "--merge");
   std::map<std::pair<std::uint64_t, std::string>, Row> by_run;
   std::set<std::string> controllers(plan.controllers.begin(), plan.controllers.end());
   for (const auto& file : files) {
@@ -383,6 +392,12 @@ void WriteText(const fs::path& path, const std::string& text) {
 int Run(const Args& args) {
   const Plan plan = MakePlan(args);
   const apps::Shard shard = apps::ParseShard(args.shard);
+  if (args.duration_s > 0.0) {
+    // A duration too long for a run (the loader refuses it, naming the size) fails here, once,
+    // instead of in every run.
+    const std::string yaml = sim::ScenarioYaml(SoakScenario(args, plan.seeds.front()));
+    sim::ParseScenario(sim::ConfigSection::LoadString(yaml, "--duration", {}), "--duration");
+  }
   if (!args.merge.empty() && shard.count != 1) {
     throw std::runtime_error("--merge and --shard exclude each other");
   }
@@ -409,15 +424,19 @@ int main(int argc, char** argv) {
   pantilt::apps::UseStderrLogger("follow_soak");
   Args args;
   CLI::App app{"Soak: seeded random scenarios x controllers, invariants checked on every step."};
-  app.add_option("--runs", args.runs, "number of random scenarios")->check(CLI::PositiveNumber);
-  app.add_option("--controllers", args.controllers, "comma-separated controller names")
-      ->capture_default_str();
+  apps::StandardFlags(app);
+  app.add_option("--runs", args.runs, "number of random scenarios")
+      ->check(apps::IntegerRange(1, 1000000));
+  app.add_option("--controllers", args.controllers, "comma-separated controller names");
   app.add_option("--seed", args.seed, "first scenario seed; run k uses seed + k")
-      ->capture_default_str();
-  app.add_option("--jobs", args.jobs, "parallel processes")->check(CLI::PositiveNumber);
+      ->check(apps::SeedValue());
+  app.add_option("--jobs", args.jobs, "parallel processes")->check(apps::IntegerRange(1, 1024));
   app.add_option("--timeout", args.timeout_s, "seconds before a run counts as hung")
-      ->capture_default_str();
-  app.add_option("--duration", args.duration_s, "override each scenario's 30 s duration");
+      ->check(apps::PositiveSeconds());
+  app.add_option("--duration", args.duration_s,
+                 "override each scenario's duration (default: the generator's 30 s)")
+      ->check(apps::PositiveSeconds())
+      ->default_str("");
   app.add_option("--out", args.out_dir, "output folder (finished runs there are resumed)")
       ->required();
   app.add_option("--shard", args.shard, "run only the seeds seed + k with k % n == i, as i/n")

@@ -20,6 +20,8 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "pantilt/sim/controller_factory.h"
+#include "pantilt/sim/scenario_loader.h"
 #include "plot_runner.h"
 #include "run_matrix.h"
 #include "shard.h"
@@ -203,12 +205,13 @@ void RunSweep(const Args& args, const SweepSpec& spec, const std::string& spec_h
     }
     if (!append.flush()) throw std::runtime_error("cannot write " + (out / "sweep.csv").string());
     if (!args.no_progress) {
-      std::fprintf(stderr, "\rsettings %zu/%zu", std::min(pending.size(), start + chunk),
-                   pending.size());
+      // Redrawn in place on a terminal; one line per batch of settings in a log file.
+      std::fprintf(stderr, StderrIsTerminal() ? "\rsettings %zu/%zu" : "settings %zu/%zu\n",
+                   std::min(pending.size(), start + chunk), pending.size());
       std::fflush(stderr);
     }
   }
-  if (!args.no_progress && !pending.empty()) std::fprintf(stderr, "\n");
+  if (!args.no_progress && !pending.empty() && StderrIsTerminal()) std::fprintf(stderr, "\n");
 }
 
 void WriteBest(const Args& args, const SweepSpec& spec, const std::map<int, std::string>& rows) {
@@ -239,7 +242,7 @@ void WriteBest(const Args& args, const SweepSpec& spec, const std::map<int, std:
                               " settings: id " + std::to_string(best_id) + ", " +
                               spec.objective + " = " + Num(best) +
                               "\nuse: follow_sim --variant best.yaml ...";
-  std::ofstream(fs::path(args.out_dir) / "best.yaml") << VariantYaml(v, comment);
+  WriteFileAtomically(fs::path(args.out_dir) / "best.yaml", VariantYaml(v, comment));
   std::cout << "best setting: id " << best_id << ", " << spec.objective << " = " << Num(best);
   for (const auto& o : v.overrides) std::cout << "  " << o;
   std::cout << "\nwrote " << (fs::path(args.out_dir) / "best.yaml").string() << "\n";
@@ -249,7 +252,7 @@ void WriteBest(const Args& args, const SweepSpec& spec, const std::map<int, std:
 // cover every setting; otherwise the error names the shards to rerun.
 std::map<int, std::string> MergeShards(const Args& args, const SweepSpec& spec,
                                        const std::string& header, const std::string& spec_hash) {
-  const std::vector<std::string> files = SplitCommas(args.merge);
+  const std::vector<std::string> files = ParseList(args.merge, "--merge");
   const std::size_t settings = ExpandSettings(spec).size();
   std::map<int, std::string> rows;
   for (const auto& file : files) {
@@ -279,13 +282,29 @@ std::map<int, std::string> MergeShards(const Args& args, const SweepSpec& spec,
   return rows;
 }
 
+// Every scenario of the spec is loaded with the spec's overrides and its first setting before
+// any run, so that an unknown controller, scenario or parameter fails now, naming itself,
+// instead of as "no setting finished".
+void ValidateSpec(const SweepSpec& spec) {
+  const std::vector<std::string> known = pantilt::sim::ControllerNames();
+  if (std::find(known.begin(), known.end(), spec.controller) == known.end()) {
+    ParseListOf(spec.controller, "controller", known);  // throws, listing the known ones
+  }
+  std::vector<std::string> overrides = spec.overrides;
+  const auto first = Overrides(spec, ExpandSettings(spec).front());
+  overrides.insert(overrides.end(), first.begin(), first.end());
+  for (const auto& scenario : spec.scenarios) pantilt::sim::LoadScenario(scenario, overrides);
+}
+
 int Run(const Args& args) {
   const SweepSpec spec = ReadSweepSpec(args.spec_file);
   const std::string header = Header(spec);
   const std::string spec_hash = SpecHash(spec);
-  if (!args.merge.empty() && ParseShard(args.shard).count != 1) {
+  const Shard shard = ParseShard(args.shard);  // a bad --shard fails before --out is touched
+  if (!args.merge.empty() && shard.count != 1) {
     throw std::runtime_error("--merge and --shard exclude each other");
   }
+  ValidateSpec(spec);
   fs::create_directories(args.out_dir);
   const fs::path csv = fs::path(args.out_dir) / "sweep.csv";
   std::map<int, std::string> rows;
@@ -314,11 +333,12 @@ int main(int argc, char** argv) {
   pantilt::apps::UseStderrLogger("follow_tune");
   Args args;
   CLI::App app{"Sweep controller parameters over scenarios and seeds; best setting and Pareto plot."};
+  StandardFlags(app);
   app.add_option("--spec", args.spec_file, "sweep YAML (see README)")
       ->required()
       ->check(CLI::ExistingFile);
   app.add_option("--out", args.out_dir, "output folder (sweep.csv there is resumed)")->required();
-  app.add_option("--jobs", args.jobs, "parallel processes")->check(CLI::PositiveNumber);
+  app.add_option("--jobs", args.jobs, "parallel processes")->check(IntegerRange(1, 1024));
   app.add_option("--shard", args.shard, "run only settings with id % n == i, as i/n");
   app.add_option("--merge", args.merge,
                  "comma-separated sweep.csv files, one per shard (all n), to merge into --out");

@@ -9,6 +9,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "pantilt/robot/config_reader.h"
+
 #include "pantilt/sim/rng.h"
 
 namespace pantilt::apps {
@@ -84,6 +86,7 @@ SweepSpec ReadSweepSpec(const std::string& path) {
     throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
   if (!root.IsMap()) throw std::runtime_error(path + ": expected a mapping of keys");
+  pantilt::robot::RejectDuplicateKeys(root, path);
   SweepSpec s;
   YAML::Node parameters;
   for (const auto& kv : root) {
@@ -130,6 +133,22 @@ SweepSpec ReadSweepSpec(const std::string& path) {
   if (s.scenarios.empty()) throw std::runtime_error(path + ": 'scenarios' is empty or missing");
   if (s.seeds.empty()) throw std::runtime_error(path + ": 'seeds' is empty");
   if (s.samples < 1) throw std::runtime_error(path + ": 'samples' must be >= 1");
+  // Each setting is a run per scenario and seed: refuse a sweep that could never finish (or
+  // whose list of settings alone would not fit in memory) before expanding it.
+  double settings = s.method == SweepMethod::kGrid ? 1.0 : s.samples;
+  if (s.method == SweepMethod::kGrid) {
+    for (const auto& p : s.parameters) {
+      settings *= p.values.empty() ? static_cast<double>(p.steps) : p.values.size();
+    }
+  }
+  const double runs = settings * static_cast<double>(s.scenarios.size() * s.seeds.size());
+  if (runs > kMaxSweepRuns) {
+    std::ostringstream why;
+    why << path << ": 'parameters' and '" << (s.method == SweepMethod::kGrid ? "steps" : "samples")
+        << "' make " << settings << " settings, " << runs << " runs; at most " << kMaxSweepRuns
+        << " runs (split the sweep, or sample it: method: lhs)";
+    throw std::runtime_error(why.str());
+  }
   return s;
 }
 

@@ -29,6 +29,9 @@ struct SweepSpec {
   std::vector<SweepParameter> parameters;
 };
 
+// More runs than this (settings x scenarios x seeds) is refused: a week of follow_sim runs.
+constexpr double kMaxSweepRuns = 1e6;
+
 // Throws std::runtime_error naming file, line and key.
 SweepSpec ReadSweepSpec(const std::string& path);
 

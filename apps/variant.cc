@@ -6,6 +6,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "pantilt/robot/config_reader.h"
+
 namespace pantilt::apps {
 
 Variant ReadVariant(const std::string& path) {
@@ -16,6 +18,7 @@ Variant ReadVariant(const std::string& path) {
     throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
   if (!root.IsMap()) throw std::runtime_error(path + ": expected keys controller, label, set");
+  robot::RejectDuplicateKeys(root, path);
   Variant v;
   v.source = path;
   v.label = std::filesystem::path(path).stem().string();

@@ -15,6 +15,7 @@
 #include <spdlog/spdlog.h>
 
 #include "pantilt/control/mpc/mpc_solver.h"
+#include "pantilt/sim/controller_factory.h"
 #include "pantilt/sim/scenario_loader.h"
 #include "cli_common.h"
 #include "fault_runs.h"
@@ -42,11 +43,7 @@ std::vector<faults::FaultCase> SelectCases(const Args& args) {
   std::vector<faults::FaultCase> all = faults::StandardCases(args.settings);  // not const: moved
   if (args.cases == "all") return all;
   std::vector<faults::FaultCase> chosen;
-  for (const std::string& family : apps::SplitCommas(args.cases)) {
-    const auto families = faults::CaseFamilies();
-    if (std::find(families.begin(), families.end(), family) == families.end()) {
-      throw std::invalid_argument("--cases: unknown case '" + family + "'");
-    }
+  for (const std::string& family : apps::ParseListOf(args.cases, "--cases", faults::CaseFamilies())) {
     for (const auto& c : all) {
       if (faults::InFamily(c, family)) chosen.push_back(c);
     }
@@ -75,7 +72,8 @@ int Run(const Args& args) {
   const std::vector<faults::FaultCase> cases = SelectCases(args);
 
   std::vector<faults::FaultResult> results;
-  for (const std::string& controller : apps::SplitCommas(args.controllers)) {
+  for (const std::string& controller :
+       apps::ParseListOf(args.controllers, "--controllers", sim::ControllerNames())) {
     run.controller = controller;
     for (const faults::FaultCase& fault : cases) {
       spdlog::info("{} / {} ...", controller, fault.key);
@@ -112,37 +110,37 @@ int main(int argc, char** argv) {
   Args args;
   CLI::App app{"Fault injection in the hardware-in-the-loop closed loop: one run per bus fault "
                "and controller; faults.md and faults.csv."};
-  app.add_option("--scenario", args.scenario, "shipped scenario name or YAML file")
-      ->capture_default_str();
-  app.add_option("--controller", args.controllers,
-                 "servo, mpc-ipopt, mpc-ceres (or mpc); a comma list runs each")
-      ->capture_default_str();
+  pantilt::apps::StandardFlags(app);
+  app.add_option("--scenario", args.scenario, "shipped scenario name or YAML file");
+  // --controllers as in follow_compare and follow_soak; --controller is the old spelling.
+  app.add_option("--controllers,--controller", args.controllers,
+                 "servo, mpc-ipopt, mpc-ceres (or mpc); a comma list runs each");
   app.add_option("--cases", args.cases,
                  "all, or a comma list of: none, corrupt, drop, delay, replies-lost, "
-                 "hw-error-tilt, hw-error-wheel, port-vanish, noise-burst")
-      ->capture_default_str();
+                 "hw-error-tilt, hw-error-wheel, port-vanish, noise-burst");
   app.add_option("--seed", args.seed, "random seed (default: the scenario's)")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--duration", args.duration_s, "override duration_s (seconds)")
-      ->check(CLI::PositiveNumber);
+      ->check(pantilt::apps::SeedValue())
+      ->default_str("");
+  app.add_option("--duration", args.duration_s, "override duration_s (default: the scenario's)")
+      ->check(pantilt::apps::PositiveSeconds())
+      ->default_str("");
   app.add_option("--fault-at", args.onset_s,
                  "onset of replies-lost, hw-error, port-vanish and noise-burst (s; default "
                  "mid-run)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(pantilt::apps::SecondsOrZero())
+      ->default_str("");
   app.add_option("--corrupt-rates", args.settings.corrupt_rates,
                  "byte corruption rates, both directions")
       ->delimiter(',')
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
+      ->check(pantilt::apps::FiniteRange(0.0, 1.0));
   app.add_option("--drop-rate", args.settings.drop_rate, "reply drop rate")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
+      ->check(pantilt::apps::FiniteRange(0.0, 1.0));
   app.add_option("--delay", args.settings.delay_s,
                  "reply delay (s, wall clock; keep it below the 0.2 s bus timeout margin)")
-      ->check(CLI::Range(0.0, 0.1))
-      ->capture_default_str();
+      ->check(pantilt::apps::FiniteRange(0.0, 0.1));
   app.add_option("--set", args.overrides, "override any scenario key, e.g. person.height_m=1.5")
-      ->take_all();
+      ->take_all()
+      ->default_str("");
   app.add_option("--out", args.out_dir, "output folder")->required();
   CLI11_PARSE(app, argc, argv);
   return pantilt::apps::ReportErrors([&] { return Run(args); });

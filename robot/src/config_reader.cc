@@ -1,7 +1,9 @@
 #include "pantilt/robot/config_reader.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include <yaml-cpp/depthguard.h>
@@ -53,9 +55,40 @@ std::string ApplyOverride(YAML::Node& root, const std::string& assignment) {
   return assignment.substr(0, eq);
 }
 
+}  // namespace
+
+void RejectDuplicateKeys(const YAML::Node& node, const std::string& name,
+                         const std::string& path) {
+  if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      RejectDuplicateKeys(node[i], name, path + "[" + std::to_string(i) + "]");
+    }
+    return;
+  }
+  if (!node.IsMap()) return;
+  // yaml-cpp keeps both entries of a repeated key and a lookup finds the first: the second,
+  // usually the intended edit, would be ignored without a word.
+  std::map<std::string, int> first_line;
+  for (const auto& kv : node) {
+    if (!kv.first.IsScalar()) continue;  // RejectUnknownKeys names a non-scalar key
+    const std::string key = kv.first.Scalar();
+    const std::string dotted = path.empty() ? key : path + "." + key;
+    const int line = kv.first.Mark().line + 1;
+    const auto [it, fresh] = first_line.emplace(key, line);
+    if (!fresh) {
+      throw ConfigError(name + ":" + std::to_string(line) + ": key '" + dotted +
+                        "' is given twice (first at line " + std::to_string(it->second) + ")");
+    }
+    RejectDuplicateKeys(kv.second, name, dotted);
+  }
+}
+
+namespace {
+
 YAML::Node ParseWithLine(const std::string& text, const std::string& name) {
   try {
     YAML::Node root = YAML::Load(text);
+    RejectDuplicateKeys(root, name, "");
     if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
     if (!root.IsMap()) {
       throw ConfigError(name + ":" + std::to_string(root.Mark().line + 1) +
@@ -78,6 +111,9 @@ ConfigSection::ConfigSection(const YAML::Node& node, std::string path,
 ConfigSection ConfigSection::LoadFile(const std::string& path,
                                       const std::vector<std::string>& overrides,
                                       const OverrideOrigins& origins) {
+  if (std::filesystem::is_directory(path)) {
+    throw ConfigError(path + ": is a folder; give a YAML file or a shipped name");
+  }
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open the file");
   std::stringstream text;

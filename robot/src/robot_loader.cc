@@ -264,6 +264,9 @@ std::vector<std::string> ListRobots() {
 
 std::string ResolveRobotPath(const std::string& name_or_path) {
   if (fs::is_regular_file(name_or_path)) return name_or_path;
+  if (fs::is_directory(name_or_path)) {
+    throw ConfigError("robot '" + name_or_path + "' is a folder; give a YAML file or a shipped name");
+  }
   const fs::path shipped = fs::path(RobotDirectory()) / (name_or_path + ".yaml");
   if (fs::is_regular_file(shipped)) return shipped.string();
   std::string known;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
@@ -28,6 +29,29 @@ void RequireAboveCamera(const ConfigSection& s, const std::string& key, double h
     models::HeightConstraint::FromBody(models::PersonBody{height_m}, mount_height_m);
   } catch (const std::invalid_argument& e) {
     s.Fail(key, e.what());
+  }
+}
+
+// A run keeps one trace row per control step in memory and computes every physics step: a
+// scenario that would need more is refused before it starts (it would end in std::bad_alloc,
+// or run for days), naming the key and the size.
+void RequireRunFits(const ConfigSection& root, const ConfigSection& rates, const Scenario& s) {
+  const double control_steps = s.duration_s * s.control_hz;
+  const double physics_steps = s.duration_s * s.physics_hz;
+  auto size = [](double x) {
+    std::ostringstream text;
+    text << std::setprecision(3) << x;
+    return text.str();
+  };
+  if (control_steps > kMaxControlSteps) {
+    root.Fail("duration_s", "a run of " + size(s.duration_s) + " s at " + size(s.control_hz) +
+                                " Hz would make " + size(control_steps) +
+                                " control steps; at most " + size(kMaxControlSteps));
+  }
+  if (physics_steps > kMaxPhysicsSteps) {
+    rates.Fail("physics_hz", size(s.physics_hz) + " Hz for " + size(s.duration_s) +
+                                 " s would make " + size(physics_steps) +
+                                 " physics steps; at most " + size(kMaxPhysicsSteps));
   }
 }
 
@@ -121,6 +145,9 @@ std::string ScenarioDirectory() {
 
 std::string ResolveScenarioPath(const std::string& name_or_path) {
   if (fs::is_regular_file(name_or_path)) return name_or_path;
+  if (fs::is_directory(name_or_path)) {
+    throw ConfigError("scenario '" + name_or_path + "' is a folder; give a YAML file or a shipped name");
+  }
   const fs::path shipped = fs::path(ScenarioDirectory()) / (name_or_path + ".yaml");
   if (fs::is_regular_file(shipped)) return shipped.string();
   std::string known;
@@ -184,6 +211,7 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   if (ratio < 1.0 || std::abs(ratio - std::round(ratio)) > 1e-9) {
     rates.Fail("physics_hz", "must be a whole multiple of control_hz");
   }
+  RequireRunFits(root, rates, s);
   ConfigSection person = root.Section("person");
   s.person = ReadPerson(person);
   RequireAboveCamera(person, "height_m", s.person.body.height_m, s.rig.mount_height_m);

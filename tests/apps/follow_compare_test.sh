@@ -26,11 +26,16 @@ grep -q '\*\*' "$out/j1/report.md" || fail "report marks no best value"
 line=$(sed -n '/### line/,$p' "$out/j1/report.md" | grep "^| servo-K2 |")
 echo "$line" | awk -F'|' '{print $3}' | grep -q '\*\*' || fail "servo-K2 should have the best RMS e_u on line: $line"
 for png in static line; do [ -s "$out/j1/$png.png" ] || fail "missing $png.png"; done
-# A scenario whose runs all fail still gets its row and table, and the exit status says so.
+# An unknown scenario is refused before any run starts (it used to surface as failed runs).
 rc=0
 "$bin" --controllers servo --scenarios static,no-such-scenario --set duration_s=1 --no-progress \
-  --no-plots --out "$out/partial" > /dev/null 2>&1 || rc=$?
-[ "$rc" -eq 2 ] || fail "a failed run should exit 2, got $rc"
-grep -q "^no-such-scenario,servo,1,,," "$out/partial/results.csv" || fail "failed run row missing"
-grep -q "^static,servo,1,[0-9]" "$out/partial/results.csv" || fail "good run row missing"
+  --no-plots --out "$out/partial" > /dev/null 2>"$out/partial.err" || rc=$?
+[ "$rc" -eq 1 ] || fail "an unknown scenario should exit 1 before any run, got $rc"
+grep -q "no-such-scenario" "$out/partial.err" || fail "the error does not name the scenario"
+[ ! -e "$out/partial" ] || fail "a refused comparison left $out/partial behind"
+# A scenario given by path is filed under its name, not under the path.
+"$bin" --controllers servo --scenarios "$(dirname "$2")/../../../sim/scenarios/static.yaml" \
+  --duration 1 --no-progress --no-plots --out "$out/bypath" > /dev/null 2>&1 \
+  || fail "a scenario given by absolute path failed"
+[ -s "$out/bypath/runs/static/servo/seed1/summary.json" ] || fail "run by path not under runs/static"
 echo "follow_compare end-to-end: all checks passed"

@@ -10,7 +10,11 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
   > "$out/table.md" || fail "soak reported a breach, crash or hang: $(cat "$out/table.md")"
 grep -q "^| servo | 50 | 30000 | 0 | 0 | 0 |" "$out/table.md" || fail "unexpected table: $(cat "$out/table.md")"
 [ "$(ls "$out/scenarios" | wc -l)" -eq 50 ] || fail "expected 50 replayable scenario files"
-grep -q "replay: \`follow_sim --scenario" "$out/table.md" || fail "no replay command for worst cases"
+# The replay commands run as printed, from the soak's folder.
+replay="$(grep -m1 -o "replay: \`[^\`]*" "$out/table.md" | sed 's/^replay: `//')"
+case "$replay" in /*/follow_sim\ --scenario*) ;; *) fail "no runnable replay command: $replay" ;; esac
+(cd "$out" && eval "$replay --no-plots" > /dev/null 2>&1) || fail "replay failed as printed: $replay"
+[ -s "$out/runs/replay/summary.json" ] || fail "the replay wrote no summary"
 echo "follow_soak: 50 runs, all invariants held"
 
 # Shards: 0/2 and 1/2 merged equal the unsharded soak byte for byte.

@@ -26,6 +26,13 @@ class ConfigError final : public std::runtime_error {
 // a key not listed came from the command line and reads "(--set)".
 using OverrideOrigins = std::map<std::string, std::string>;
 
+// Throws ConfigError "name:line: key 'a.b' is given twice" for a key repeated in one mapping,
+// anywhere in the tree (yaml-cpp accepts it, and a lookup finds the first). `path` is the dotted
+// key of `node`, "" for the top level. LoadFile and LoadString call it; other YAML readers of the
+// project (variant files, sweep specs) call it themselves.
+void RejectDuplicateKeys(const YAML::Node& node, const std::string& name,
+                         const std::string& path = "");
+
 class ConfigSection final {
  public:
   // Loads a file; overrides are "dotted.key=value" strings applied on top (`--set`).

@@ -22,6 +22,11 @@ std::string ResolveScenarioPath(const std::string& name_or_path);
 // Names of the shipped scenarios, sorted.
 std::vector<std::string> ListScenarios();
 
+// The largest run a scenario may ask for: 10^7 control steps (a trace of a few GB; 70 hours at
+// 40 Hz) and 10^9 physics steps (hours of computing).
+constexpr double kMaxControlSteps = 1e7;
+constexpr double kMaxPhysicsSteps = 1e9;
+
 // Throws ConfigError naming file, line and key for any wrong key, type or value.
 // `origins` names where overrides came from (a variant file's lines); see ConfigSection.
 Scenario LoadScenario(const std::string& name_or_path, const std::vector<std::string>& overrides,
