@@ -211,7 +211,8 @@ void RunSweep(const Args& args, const SweepSpec& spec, const std::string& spec_h
   if (!args.no_progress && !pending.empty()) std::fprintf(stderr, "\n");
 }
 
-void WriteBest(const Args& args, const SweepSpec& spec, const std::map<int, std::string>& rows) {
+// Returns the best setting's id (the plot highlights it).
+int WriteBest(const Args& args, const SweepSpec& spec, const std::map<int, std::string>& rows) {
   int best_id = -1;
   double best = std::numeric_limits<double>::infinity();
   std::vector<double> best_values;
@@ -243,6 +244,7 @@ void WriteBest(const Args& args, const SweepSpec& spec, const std::map<int, std:
   std::cout << "best setting: id " << best_id << ", " << spec.objective << " = " << Num(best);
   for (const auto& o : v.overrides) std::cout << "  " << o;
   std::cout << "\nwrote " << (fs::path(args.out_dir) / "best.yaml").string() << "\n";
+  return best_id;
 }
 
 // The shards' rows: every file must exist and hold this spec's rows, and together they must
@@ -303,8 +305,10 @@ int Run(const Args& args) {
               << csv.string() << "; merge all shards for the best setting\n";
     return 0;
   }
-  WriteBest(args, spec, rows);
-  if (!args.no_plots) RunPlotScript("plot_tune.py", {args.out_dir, spec.objective});
+  const int best_id = WriteBest(args, spec, rows);
+  if (!args.no_plots) {
+    RunPlotScript("plot_tune.py", {args.out_dir, spec.objective, std::to_string(best_id)});
+  }
   return 0;
 }
 

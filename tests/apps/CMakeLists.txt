@@ -6,6 +6,10 @@ add_test(NAME follow_sim.end_to_end
 add_test(NAME follow_compare.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_compare_test.sh
                  $<TARGET_FILE:follow_compare> ${CMAKE_CURRENT_SOURCE_DIR}/data/servo-fast.yaml)
+# The plot scripts (Debian's python3-matplotlib) on a short run, a compare folder and a sweep.
+add_test(NAME plot_scripts.tiny_inputs
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_scripts_test.py
+                 $<TARGET_FILE_DIR:follow_sim>)
 add_test(NAME follow_tune.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_tune_test.sh
                  $<TARGET_FILE:follow_tune> ${CMAKE_CURRENT_SOURCE_DIR}/data/sweep-gains.yaml)

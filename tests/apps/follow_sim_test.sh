@@ -34,7 +34,8 @@ run --seed 3 --out "$out/t" --no-plots --timing >/dev/null
 grep -q '"solve_ms_p50": null' "$out/t/summary.json" && fail "--timing left solve_ms_p50 null"
 
 run --seed 3 --out "$out/p" >/dev/null
-for png in figure5 fig5_pan_tilt_rates fig5_base_speed fig5_errors fig5_half_height paths; do
+for png in figure5 fig5_pan_tilt_rates fig5_base_speed fig5_errors fig5_half_height fig5_pan_tilt_angles \
+           paths; do
   [ -s "$out/p/$png.png" ] || fail "missing plot $png.png"
 done
 
