@@ -230,6 +230,8 @@ class CeresSolver final : public MpcSolver {
       throw std::invalid_argument("mpc solver: " + error);
     }
     deadline_s_ = EffectiveDeadline_s(options_, problem.limits.control_period_s);
+    cold_start_deadline_s_ =
+        EffectiveDeadline_s(options_, problem.limits.control_period_s, /*cold_start=*/true);
     internal::RouteSolverLoggingToSpdlog();
     Build();
   }
@@ -243,7 +245,8 @@ class CeresSolver final : public MpcSolver {
     first_box_.SetBounds(lo0, hi0);
     StartPoint();
     ceres::Solver::Options so = solver_options_;
-    so.max_solver_time_in_seconds = deadline_s_;
+    so.max_solver_time_in_seconds = first_solve_ ? cold_start_deadline_s_ : deadline_s_;
+    first_solve_ = false;
     // The trust region is warm started too: from the default huge radius the first few
     // Gauss-Newton-like steps are rejected, which with a small iteration cap can leave the
     // inputs where they started, period after period.
@@ -278,6 +281,7 @@ class CeresSolver final : public MpcSolver {
 
   void Reset() override {
     have_solution_ = false;
+    first_solve_ = true;
     radius_ = kInitialRadius;
   }
   std::string name() const override { return "ceres"; }
@@ -355,6 +359,8 @@ class CeresSolver final : public MpcSolver {
   ceres::Solver::Options solver_options_;
   bool have_solution_ = false;
   double deadline_s_ = 0.0;
+  double cold_start_deadline_s_ = 0.0;
+  bool first_solve_ = true;  // since construction or Reset(): the cold start's own budget
   static constexpr double kInitialRadius = 1e4;  // Ceres's default
   static constexpr int kColdStartIterations = 30;
   double radius_ = kInitialRadius;

@@ -225,6 +225,9 @@ ParameterList MpcController::Parameters() const {
           {"fov_margin_v_px", p.fov_margin_v_px},
           {"deadline_s",
            EffectiveDeadline_s(options_.solver, options_.problem.limits.control_period_s)},
+          {"cold_start_deadline_s",
+           EffectiveDeadline_s(options_.solver, options_.problem.limits.control_period_s,
+                               /*cold_start=*/true)},
           {"max_iterations", options_.solver.max_iterations},
           {"tolerance", options_.solver.tolerance}};
 }

@@ -184,13 +184,18 @@ class IpoptSolver final : public MpcSolver {
       throw std::invalid_argument("mpc solver: " + error);
     }
     deadline_s_ = EffectiveDeadline_s(options_, problem.limits.control_period_s);
+    cold_start_deadline_s_ =
+        EffectiveDeadline_s(options_, problem.limits.control_period_s, /*cold_start=*/true);
     Configure();
   }
 
   MpcSolution Solve(const MpcInput& input) override {
     std::lock_guard<std::mutex> lock(IpoptMutex());
     const auto start = Clock::now();
-    const bool warm = tnlp_->Prepare(input, deadline_s_, options_.warm_start);
+    const bool warm =
+        tnlp_->Prepare(input, first_solve_ ? cold_start_deadline_s_ : deadline_s_,
+                       options_.warm_start);
+    first_solve_ = false;
     app_->Options()->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
     // From a shifted optimum the barrier starts almost at its final value; from an iterate a
     // deadline or the iteration cap cut short, at the value it had reached (a small mu there
@@ -216,7 +221,10 @@ class IpoptSolver final : public MpcSolver {
     return sol;
   }
 
-  void Reset() override { tnlp_->Forget(); }
+  void Reset() override {
+    tnlp_->Forget();
+    first_solve_ = true;
+  }
   std::string name() const override {
     return options_.hessian == HessianMode::kExact ? "ipopt-exact" : "ipopt";
   }
@@ -276,6 +284,8 @@ class IpoptSolver final : public MpcSolver {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   bool optimized_once_ = false;
   double deadline_s_ = 0.0;
+  double cold_start_deadline_s_ = 0.0;
+  bool first_solve_ = true;  // since construction or Reset(): the cold start's own budget
   static constexpr double kConvergedMu = 1e-5;
   double next_warm_mu_ = kConvergedMu;
 };

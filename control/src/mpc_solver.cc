@@ -16,6 +16,9 @@ bool MpcSolverOptions::IsValid(std::string* error) const {
   if (!(deadline_s >= 0.0) || !std::isfinite(deadline_s)) {
     return fail("deadline_s must be >= 0 (0: derived from the control period)");
   }
+  if (!(cold_start_deadline_s >= 0.0) || !std::isfinite(cold_start_deadline_s)) {
+    return fail("cold_start_deadline_s must be >= 0 (0: derived from the control period)");
+  }
   if (max_iterations < 1 || ceres_max_iterations < 1) return fail("iteration caps must be >= 1");
   if (!(tolerance > 0.0) || !std::isfinite(tolerance)) return fail("tolerance must be > 0");
   return true;
@@ -38,8 +41,13 @@ bool MpcSolverOptions::IsValid(double control_period_s, std::string* error) cons
   return true;
 }
 
-double EffectiveDeadline_s(const MpcSolverOptions& options, double control_period_s) {
+double EffectiveDeadline_s(const MpcSolverOptions& options, double control_period_s,
+                           bool cold_start) {
   if (options.untimed) return 1e6;
+  if (cold_start) {
+    return options.cold_start_deadline_s > 0.0 ? options.cold_start_deadline_s
+                                               : kColdStartDeadlinePeriods * control_period_s;
+  }
   return options.deadline_s > 0.0 ? options.deadline_s
                                   : kDeadlineShareOfPeriod * control_period_s;
 }

@@ -221,6 +221,7 @@ void ReadMpc(ConfigSection s, RobotConfig* config, Reader& r) {
                : mpc::MpcBackend::kCeres;
   });
   r.Number(s, "deadline_s", PANTILT_FIELD(controller.mpc.solver.deadline_s));
+  r.Number(s, "cold_start_deadline_s", PANTILT_FIELD(controller.mpc.solver.cold_start_deadline_s));
   r.Flag(s, "untimed", PANTILT_FIELD(controller.mpc.solver.untimed));
   r.Integer(s, "max_iterations", PANTILT_FIELD(controller.mpc.solver.max_iterations));
   r.Integer(s, "ceres_max_iterations", PANTILT_FIELD(controller.mpc.solver.ceres_max_iterations));

@@ -252,6 +252,7 @@ TEST(MpcFallback, IpoptDeadlineTakesFallback) {
   MpcControllerOptions o = Options(MpcBackend::kIpopt, 20);
   o.solver.untimed = false;
   o.solver.deadline_s = 1e-9;
+  o.solver.cold_start_deadline_s = 1e-9;
   MpcController mpc(o);
   ClosedLoopHarness h(o.problem.model, TypicalStart(), o.problem.limits.control_period_s);
   const Command cmd = mpc.Compute(h.Observe());
@@ -264,11 +265,44 @@ TEST(MpcFallback, CeresDeadlineTakesFallback) {
   MpcControllerOptions o = Options(MpcBackend::kCeres, 20);
   o.solver.untimed = false;
   o.solver.deadline_s = 1e-9;
+  o.solver.cold_start_deadline_s = 1e-9;
   MpcController mpc(o);
   ClosedLoopHarness h(o.problem.model, TypicalStart(), o.problem.limits.control_period_s);
   mpc.Compute(h.Observe());
   EXPECT_EQ(mpc.stats().status, SolveStatus::kDeadline);
   EXPECT_TRUE(mpc.diagnostics().fallback);
+}
+
+// The first solve after construction or Reset() runs under its own (cold-start) budget, every
+// later one under deadline_s: with a deadline no solve can meet and a generous cold budget the
+// first solve finishes and the second misses, for both backends.
+TEST(MpcFallback, TheColdStartHasItsOwnBudget) {
+  for (const MpcBackend backend : {MpcBackend::kIpopt, MpcBackend::kCeres}) {
+    MpcControllerOptions o = Options(backend, 20);
+    o.solver.untimed = false;
+    o.solver.deadline_s = 1e-9;
+    o.solver.cold_start_deadline_s = 10.0;
+    MpcController mpc(o);
+    ClosedLoopHarness h(o.problem.model, TypicalStart(), o.problem.limits.control_period_s);
+    for (int round = 0; round < 2; ++round) {
+      Command cmd = mpc.Compute(h.Observe());
+      EXPECT_NE(mpc.stats().status, SolveStatus::kDeadline) << "round " << round;
+      EXPECT_FALSE(mpc.diagnostics().fallback) << "round " << round;
+      h.Apply(cmd);
+      cmd = mpc.Compute(h.Observe());
+      EXPECT_EQ(mpc.stats().status, SolveStatus::kDeadline) << "round " << round;
+      EXPECT_TRUE(mpc.diagnostics().fallback) << "round " << round;
+      mpc.Reset();
+    }
+  }
+  MpcSolverOptions defaults;
+  EXPECT_DOUBLE_EQ(EffectiveDeadline_s(defaults, 0.025, /*cold_start=*/true),
+                   kColdStartDeadlinePeriods * 0.025);
+  defaults.untimed = true;
+  EXPECT_DOUBLE_EQ(EffectiveDeadline_s(defaults, 0.025, /*cold_start=*/true), 1e6);
+  defaults = MpcSolverOptions{};
+  defaults.cold_start_deadline_s = -1.0;
+  EXPECT_FALSE(defaults.IsValid(nullptr));
 }
 
 TEST(MpcOptions, InvalidOptionsThrow) {

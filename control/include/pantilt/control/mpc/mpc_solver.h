@@ -27,6 +27,13 @@ struct MpcSolverOptions {
   // and the bus. A given value must lie in (0, control period]: a solve allowed to run past
   // the period delays every command after it.
   double deadline_s = 0.0;
+  // The first solve after construction or Reset() starts cold (no plan to warm start from, more
+  // iterations; Ipopt also analyses the KKT structure then) and measured 20.4 ms against the
+  // 20 ms deadline in every scenario. It runs once, when the track starts and the robot still
+  // stands, so it gets its own budget: this, or when 0 kColdStartDeadlinePeriods control
+  // periods. That one command comes late by up to that much; every later solve keeps
+  // deadline_s.
+  double cold_start_deadline_s = 0.0;
   // No wall-clock limit at all (the iteration caps still bound each solve): for runs whose
   // results must not depend on this machine's speed.
   bool untimed = false;
@@ -56,9 +63,12 @@ struct MpcSolverOptions {
 };
 
 constexpr double kDeadlineShareOfPeriod = 0.8;
+constexpr double kColdStartDeadlinePeriods = 4.0;
 // The deadline a solve runs under: options.deadline_s, or derived from the period when 0, or
-// effectively none (1e6 s) when untimed.
-double EffectiveDeadline_s(const MpcSolverOptions& options, double control_period_s);
+// effectively none (1e6 s) when untimed; the first solve after construction or Reset()
+// (cold_start) options.cold_start_deadline_s, or kColdStartDeadlinePeriods periods when 0.
+double EffectiveDeadline_s(const MpcSolverOptions& options, double control_period_s,
+                           bool cold_start = false);
 
 struct MpcSolution {
   SolveStatus status = SolveStatus::kFailed;
