@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pantilt/sim/lost_accounting.h"
 #include "pantilt/sim/simulator.h"
 
 namespace pantilt::sim {
@@ -81,6 +82,7 @@ RunResult RunClosedLoop(const Scenario& scenario, control::Controller& controlle
     sim.Apply(cmd);
     result.rows.push_back(MakeRow(sim, scenario, obs, cmd, solve_ms, controller.diagnostics()));
     sim.StepControlPeriod();
+    if (options.on_step) options.on_step(result.rows.back().t_s);
   }
   result.metrics = ComputeMetrics(scenario, result.rows, options.measure_time);
   return result;
@@ -108,11 +110,38 @@ void HeightEstimationMetrics(double truth_m, const std::vector<TraceRow>& rows, 
   if (after > 0) m->height_covered_fraction = static_cast<double>(covered) / after;
 }
 
+// The three-way split as step counts and shares of the run, and the re-acquisition summary;
+// shares and times are null when there is nothing to divide by or no sample.
+void LostMetricsJson(const Metrics& m, nlohmann::ordered_json* metrics) {
+  const double steps = static_cast<double>(m.steps);
+  auto share = [&](int n) {
+    return steps > 0 ? nlohmann::ordered_json(n / steps) : nlohmann::ordered_json(nullptr);
+  };
+  auto time = [](double x) {
+    return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+  };
+  auto& j = *metrics;
+  j["lost_fraction"] = share(m.lost_steps);
+  j["no_box_in_view_steps"] = m.no_box_in_view_steps;
+  j["out_of_image_steps"] = m.out_of_image_steps;
+  j["out_of_reach_steps"] = m.out_of_reach_steps;
+  j["no_box_in_view_fraction"] = share(m.no_box_in_view_steps);
+  j["out_of_image_fraction"] = share(m.out_of_image_steps);
+  j["out_of_reach_fraction"] = share(m.out_of_reach_steps);
+  j["reacquisitions"] = m.reacquire_s.size();
+  j["reacquire_missed"] = m.reacquire_missed;
+  j["reacquire_s_median"] = time(Median(m.reacquire_s));
+  j["reacquire_s_max"] =
+      time(m.reacquire_s.empty() ? std::nan("")
+                                 : *std::max_element(m.reacquire_s.begin(), m.reacquire_s.end()));
+}
+
 }  // namespace
 
 Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, bool timed) {
   Metrics m;
   m.settle_s = s.settle_s;
+  m.steps = static_cast<int>(rows.size());
   m.timed = timed;
   const control::CommandLimits limits = CommandLimitsFor(s);
   double se_u = 0, se_v = 0, se_h = 0, effort = 0;
@@ -139,6 +168,12 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
     se_h += e_h * e_h;
   }
   HeightEstimationMetrics(s.person.body.height_m, rows, &m);
+  const LostAccounting lost = AccountLostTime(s, rows);
+  m.no_box_in_view_steps = lost.no_box_in_view_steps;
+  m.out_of_image_steps = lost.out_of_image_steps;
+  m.out_of_reach_steps = lost.out_of_reach_steps;
+  m.reacquire_s = lost.reacquire_s;
+  m.reacquire_missed = lost.reacquire_missed;
   if (!rows.empty()) {
     m.visible_fraction = static_cast<double>(visible) / static_cast<double>(rows.size());
     m.control_effort = effort / static_cast<double>(rows.size());
@@ -171,9 +206,9 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
   nlohmann::ordered_json params;
   for (const auto& [key, value] : controller.Parameters()) params[key] = value;
   j["controller_params"] = params;
-  j["camera"] = {{"fx", s.camera.fx_px},         {"fy", s.camera.fy_px},
-                 {"cx", s.camera.cx_px},         {"cy", s.camera.cy_px},
-                 {"width", s.camera.width_px},   {"height", s.camera.height_px},
+  j["camera"] = {{"fx_px", s.camera.fx_px},       {"fy_px", s.camera.fy_px},
+                 {"cx_px", s.camera.cx_px},       {"cy_px", s.camera.cy_px},
+                 {"width_px", s.camera.width_px}, {"height_px", s.camera.height_px},
                  {"mount_height_m", s.rig.mount_height_m}};
   // What a plot of the run needs to draw besides the trace: the hard limits and the world.
   const control::CommandLimits limits = CommandLimitsFor(s);
@@ -224,6 +259,7 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
                                     {"fallback_steps", m.fallback_steps},
                                     {"lost_steps", m.lost_steps},
                                     {"control_effort", m.control_effort}};
+  LostMetricsJson(m, &metrics);
   // Untimed runs write null rather than a made-up zero.
   for (const auto& [key, value] : {std::pair{"solve_ms_p50", m.solve_ms_p50},
                                    std::pair{"solve_ms_p99", m.solve_ms_p99},
@@ -231,6 +267,7 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
     metrics[key] = m.timed ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
   }
   j["metrics"] = metrics;
+  j["reacquire_times_s"] = m.reacquire_s;
   return j.dump(2) + "\n";
 }
 
