@@ -120,7 +120,8 @@ int Run(const Args& args) {
             << result.rows.size() << " steps, RMS e_u " << px(m.rms_e_u_px) << ", e_v "
             << px(m.rms_e_v_px) << ", e_h " << px(m.rms_e_h_px) << " (after " << m.settle_s
             << " s), visible " << 100.0 * m.visible_fraction << " %, limit violations "
-            << m.limit_violations << "\n";
+            << m.limit_violations << " (joint " << m.joint_limit_violations << "), hard-stop steps "
+            << m.hard_stop_steps << "\n";
   std::cout << "wrote " << (out / "trace.csv").string() << " and "
             << (out / "summary.json").string() << "\n";
   if (!args.no_plots) {

@@ -1,7 +1,8 @@
 // follow_soak: seeded random scenarios x controllers, each run in its own follow_sim process
 // (crashes and hangs are caught, Ipopt stays single-threaded per process), with the invariants
 // follow_sim checks on every control step (finite commands, no command beyond a hard limit, no
-// joint past its limit) summed into one table. A soak can be split into shards over machines
+// joint commanded past its limit; motor hard-stop steps reported beside them) summed into one
+// table. A soak can be split into shards over machines
 // (--shard i/n) and the shards' soak.csv files merged (--merge); an interrupted soak resumes.
 #include <algorithm>
 #include <filesystem>
@@ -44,10 +45,11 @@ struct Args {
 
 constexpr const char* kHeader =
     "scenario_seed,controller,exit_code,timed_out,steps,limit_violations,fallback_steps,"
-    "lost_steps,visible_fraction,rms_e_u_px";
+    "lost_steps,visible_fraction,rms_e_u_px,joint_limit_violations,hard_stop_steps";
 // The summary metrics soak.csv keeps, in its column order.
 constexpr const char* kMetrics[] = {"limit_violations", "fallback_steps", "lost_steps",
-                                    "visible_fraction", "rms_e_u_px"};
+                                    "visible_fraction", "rms_e_u_px", "joint_limit_violations",
+                                    "hard_stop_steps"};
 constexpr std::size_t kMetricCount = std::size(kMetrics);
 
 // One line of soak.csv. The metric cells are kept as text (JSON numbers as follow_sim wrote
@@ -107,7 +109,8 @@ Row ParseCsvLine(const std::string& line, const std::string& where) {
 }
 
 struct Totals {
-  int runs = 0, steps = 0, breaches = 0, crashes = 0, hangs = 0, fallbacks = 0;
+  int runs = 0, steps = 0, breaches = 0, joint_breaches = 0, hard_stops = 0, crashes = 0,
+      hangs = 0, fallbacks = 0;
   double lost_s = 0.0;
   std::vector<const Row*> rows;
 };
@@ -148,15 +151,19 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     if (!r.finished) continue;
     t.steps += r.steps;
     t.breaches += static_cast<int>(MetricValue(r, "limit_violations"));
+    t.joint_breaches += static_cast<int>(MetricValue(r, "joint_limit_violations"));
+    t.hard_stops += static_cast<int>(MetricValue(r, "hard_stop_steps"));
     t.fallbacks += static_cast<int>(MetricValue(r, "fallback_steps"));
     t.lost_s += lost_s(r);
   }
   std::ostringstream md;
-  md << "| controller | runs | steps | invariant breaches | crashes | hangs | fallbacks | "
-        "lost-person time [s] |\n|---|---|---|---|---|---|---|---|\n";
+  // Joint-limit steps are part of the breaches; hard-stop steps are physics, counted apart.
+  md << "| controller | runs | steps | invariant breaches | of them joint-limit | hard-stop steps "
+        "| crashes | hangs | fallbacks | lost-person time [s] |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [name, t] : totals) {
     md << "| " << name << " | " << t.runs << " | " << t.steps << " | " << t.breaches << " | "
-       << t.crashes << " | " << t.hangs << " | " << t.fallbacks << " | " << t.lost_s << " |\n";
+       << t.joint_breaches << " | " << t.hard_stops << " | " << t.crashes << " | " << t.hangs << " | " << t.fallbacks << " | " << t.lost_s << " |\n";
   }
   md << "\nWorst cases (most lost-person time; breaches and failures first; replay from the "
         "soak's folder):\n\n";

@@ -582,6 +582,11 @@ double DxlEmulator::rate_radps(uint8_t id) const {
   return Find(id)->motor->rate();
 }
 
+bool DxlEmulator::at_hard_stop(uint8_t id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return Find(id)->motor->at_hard_stop();
+}
+
 DxlEmulator::Counters DxlEmulator::counters() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return counters_;

@@ -61,6 +61,7 @@ void MotorModel::Step(double t_s, double dt_s) {
 
   position_ += rate_ * dt_s;
   // A hard stop: the joint rests at the limit and loses the velocity pushing into it.
+  at_hard_stop_ = position_ >= options_.max_position || position_ <= options_.min_position;
   if (position_ >= options_.max_position) {
     position_ = options_.max_position;
     rate_ = std::min(rate_, 0.0);

@@ -35,6 +35,8 @@ TraceRow ObservedTraceRow(const RobotConfig& s, const control::Observation& obs,
   r.command = cmd;
   r.alpha_rad = obs.alpha_rad;
   r.beta_rad = obs.beta_rad;
+  r.alpha_read_rad = obs.alpha_rad;
+  r.beta_read_rad = obs.beta_rad;
   r.robot_x_m = obs.odom_x_m;
   r.robot_y_m = obs.odom_y_m;
   r.robot_theta_rad = obs.odom_theta_rad;

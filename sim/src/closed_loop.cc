@@ -41,17 +41,36 @@ double Percentile(std::vector<double> v, double p) {
   return v[lo] + (rank - static_cast<double>(lo)) * (v[hi] - v[lo]);
 }
 
-bool BeyondLimits(const TraceRow& r, const control::CommandLimits& l) {
-  constexpr double kTol = 1e-9;
-  const auto& c = r.command;
-  return std::abs(c.V_r_mps) > l.base_speed.max_rate + kTol ||
-         std::abs(c.omega_r_radps) > l.base_yaw.max_rate + kTol ||
-         std::abs(c.omega_alpha_radps) > l.pan.max_rate + kTol ||
-         std::abs(c.omega_beta_radps) > l.tilt.max_rate + kTol ||
-         r.alpha_rad > l.pan_max_rad + kTol || r.alpha_rad < l.pan_min_rad - kTol ||
-         r.beta_rad > l.tilt_max_rad + kTol || r.beta_rad < l.tilt_min_rad - kTol ||
+constexpr double kRoundingTol = 1e-9;
+
+bool RateBeyondLimits(const control::Command& c, const control::CommandLimits& l) {
+  return std::abs(c.V_r_mps) > l.base_speed.max_rate + kRoundingTol ||
+         std::abs(c.omega_r_radps) > l.base_yaw.max_rate + kRoundingTol ||
+         std::abs(c.omega_alpha_radps) > l.pan.max_rate + kRoundingTol ||
+         std::abs(c.omega_beta_radps) > l.tilt.max_rate + kRoundingTol ||
          !std::isfinite(c.V_r_mps) || !std::isfinite(c.omega_r_radps) ||
          !std::isfinite(c.omega_alpha_radps) || !std::isfinite(c.omega_beta_radps);
+}
+
+// What the controller and the limit layer asked of the joint, not where the motor's hard stop
+// left it: a rate that, held for one control period from the reading the controller had, moves
+// the joint past a limit. One encoder tick of slack, since the reading is rounded to a tick.
+// With no reading the joint must stand still (the limit layer's promise).
+bool JointCommandBeyond(double read_rad, double rate_radps, double min_rad, double max_rad,
+                        double period_s, double tick_rad) {
+  if (!std::isfinite(read_rad)) return rate_radps != 0.0;
+  const double reached_rad = read_rad + rate_radps * period_s;
+  const double slack_rad = std::max(tick_rad, kRoundingTol);
+  return (rate_radps > 0.0 && reached_rad > max_rad + slack_rad) ||
+         (rate_radps < 0.0 && reached_rad < min_rad - slack_rad);
+}
+
+bool JointLimitBreached(const Scenario& s, const TraceRow& r, const control::CommandLimits& l) {
+  const double dt = l.control_period_s;
+  return JointCommandBeyond(r.alpha_read_rad, r.command.omega_alpha_radps, l.pan_min_rad,
+                            l.pan_max_rad, dt, s.rig.pan.encoder_resolution) ||
+         JointCommandBeyond(r.beta_read_rad, r.command.omega_beta_radps, l.tilt_min_rad,
+                            l.tilt_max_rad, dt, s.rig.tilt.encoder_resolution);
 }
 
 }  // namespace
@@ -79,6 +98,7 @@ RunResult RunClosedLoop(const Scenario& scenario, control::Controller& controlle
     sim.Apply(cmd);
     result.rows.push_back(MakeRow(sim, scenario, obs, cmd, solve_ms, controller.diagnostics()));
     sim.StepControlPeriod();
+    result.rows.back().at_hard_stop = sim.hit_hard_stop();
   }
   result.metrics = ComputeMetrics(scenario, result.rows, options.measure_time);
   return result;
@@ -121,7 +141,10 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
     effort += c.V_r_mps * c.V_r_mps + c.omega_r_radps * c.omega_r_radps +
               c.omega_alpha_radps * c.omega_alpha_radps + c.omega_beta_radps * c.omega_beta_radps;
     m.max_abs_alpha_rad = std::max(m.max_abs_alpha_rad, std::abs(r.alpha_rad));
-    m.limit_violations += BeyondLimits(r, limits) ? 1 : 0;
+    const bool joint_breach = JointLimitBreached(s, r, limits);
+    m.joint_limit_violations += joint_breach ? 1 : 0;
+    m.limit_violations += joint_breach || RateBeyondLimits(c, limits) ? 1 : 0;
+    m.hard_stop_steps += r.at_hard_stop ? 1 : 0;
     m.fallback_steps += r.diagnostics.fallback ? 1 : 0;
     m.lost_steps += r.diagnostics.target_lost ? 1 : 0;
     solve.push_back(r.solve_ms);
@@ -192,6 +215,8 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
                                     {"visible_fraction", number_or_null(m.visible_fraction)},
                                     {"max_abs_alpha_rad", m.max_abs_alpha_rad},
                                     {"limit_violations", m.limit_violations},
+                                    {"joint_limit_violations", m.joint_limit_violations},
+                                    {"hard_stop_steps", m.hard_stop_steps},
                                     {"fallback_steps", m.fallback_steps},
                                     {"lost_steps", m.lost_steps},
                                     {"control_effort", m.control_effort}};

@@ -175,7 +175,9 @@ class DynamixelActuation final : public Actuation, public EmulatedBus {
       : external_(!options.port.empty()),
         wheels_(s.rig.wheels),
         pan_id_(s.rig.pan.id),
-        tilt_id_(s.rig.tilt.id) {
+        tilt_id_(s.rig.tilt.id),
+        pan_(s.rig.pan),
+        tilt_(s.rig.tilt) {
     const double physics_dt_s = 1.0 / s.physics_hz;
     const int baud_bps = options.baud_bps > 0 ? options.baud_bps : s.bus.baud_bps;
     drivers::DxlBus::Options bus_options = s.bus.bus;
@@ -235,9 +237,13 @@ class DynamixelActuation final : public Actuation, public EmulatedBus {
     // Each wheel's direction says which way its servo turns it forward (mirrored mounting: -1).
     const double left = wheels_.left_direction * emulator_->rate_radps(wheels_.left_id);
     const double right = wheels_.right_direction * emulator_->rate_radps(wheels_.right_id);
-    return {0.5 * g.wheel_radius_m * (left + right),
-            g.wheel_radius_m * (right - left) / g.track_width_m,
-            emulator_->position_rad(pan_id_), emulator_->position_rad(tilt_id_)};
+    TrueMotion m{0.5 * g.wheel_radius_m * (left + right),
+                 g.wheel_radius_m * (right - left) / g.track_width_m,
+                 emulator_->position_rad(pan_id_), emulator_->position_rad(tilt_id_)};
+    m.at_hard_stop = emulator_->at_hard_stop(pan_id_) || emulator_->at_hard_stop(tilt_id_) ||
+                     !(m.alpha_rad > pan_.min_position && m.alpha_rad < pan_.max_position) ||
+                     !(m.beta_rad > tilt_.min_position && m.beta_rad < tilt_.max_position);
+    return m;
   }
 
   void Release(double t_s) override { (void)robot_->Release(DriverTime(t_s)); }
@@ -271,6 +277,7 @@ class DynamixelActuation final : public Actuation, public EmulatedBus {
   bool external_;
   robot::BaseWheels wheels_;
   std::uint8_t pan_id_, tilt_id_;
+  robot::JointSpec pan_, tilt_;  // the rig's joint limits, where the head's stops are
   Clock::time_point started_ = Clock::now();
   std::unique_ptr<drivers::DxlEmulator> emulator_;
   EmulatorLink* link_ = nullptr;  // port_ when the bus is emulated

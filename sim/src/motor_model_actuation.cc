@@ -32,7 +32,8 @@ class MotorModelActuation final : public Actuation {
 
   TrueMotion Advance(double t_s, double dt_s) override {
     for (auto* m : {&base_speed_, &base_yaw_, &pan_, &tilt_}) m->Step(t_s, dt_s);
-    return {base_speed_.rate(), base_yaw_.rate(), pan_.position(), tilt_.position()};
+    return {base_speed_.rate(), base_yaw_.rate(), pan_.position(), tilt_.position(),
+            pan_.at_hard_stop() || tilt_.at_hard_stop()};
   }
 
   std::string name() const override { return "motor-model"; }

@@ -70,6 +70,7 @@ control::Observation Simulator::Observe() {
 void Simulator::Apply(const control::Command& c) { actuation_->Command(state_.t_s, c); }
 
 void Simulator::StepControlPeriod() {
+  hit_hard_stop_ = false;
   for (int i = 0; i < steps_per_control_; ++i) StepPhysics();
 }
 
@@ -85,6 +86,7 @@ void Simulator::StepPhysics() {
   state_.rig.theta_rad = theta_before + m.omega_r_radps * dt;
   state_.rig.alpha_rad = m.alpha_rad;
   state_.rig.beta_rad = m.beta_rad;
+  hit_hard_stop_ = hit_hard_stop_ || m.at_hard_stop;
   for (auto& p : people_) p.Advance(t, dt);
   ++physics_step_;
   // Time from the step count, not by accumulation, so it never drifts.

@@ -69,12 +69,16 @@ TEST(MotorModel, StopsAtThePositionLimitAndCanLeaveIt) {
   o.max_position = 0.3;
   MotorModel m(o);
   m.Command(0.0, 1.0);
-  Advance(m, 0.0, 1.0, 0.001);
+  Advance(m, 0.0, 0.2, 0.001);
+  EXPECT_FALSE(m.at_hard_stop());
+  Advance(m, 0.2, 1.0, 0.001);
   EXPECT_DOUBLE_EQ(m.position(), 0.3);
   EXPECT_EQ(m.rate(), 0.0);
+  EXPECT_TRUE(m.at_hard_stop());
   m.Command(1.0, -1.0);
   Advance(m, 1.0, 1.1, 0.001);
   EXPECT_LT(m.position(), 0.3);
+  EXPECT_FALSE(m.at_hard_stop());
 }
 
 TEST(MotorModel, EncoderQuantizesThePosition) {

@@ -113,6 +113,9 @@ class DxlEmulator final {
   int32_t RegisterValue(uint8_t id, uint16_t address) const;  // by field size and sign
   double position_rad(uint8_t id) const;
   double rate_radps(uint8_t id) const;
+  // The joint's last physics step ended on its position limit (position modes only: velocity
+  // mode has none, as on the servo).
+  bool at_hard_stop(uint8_t id) const;
   Counters counters() const;
   // Blocks until the I/O thread has sent or dropped `n` replies in total (a handshake for
   // tests; the timeout only guards against a hang). False on timeout.

@@ -37,6 +37,9 @@ class MotorModel final {
 
   double position() const { return position_; }
   double rate() const { return rate_; }
+  // The last Step ended on a position limit: the hard stop held the joint there (the limit
+  // layer is meant to stop short of it, so each such step is an event worth reporting).
+  bool at_hard_stop() const { return at_hard_stop_; }
   // What an encoder reports: the position rounded to the encoder resolution.
   double measured_position() const;
   const Options& options() const { return options_; }
@@ -53,6 +56,7 @@ class MotorModel final {
   double target_rate_ = 0.0;
   double rate_ = 0.0;
   double position_ = 0.0;
+  bool at_hard_stop_ = false;
 };
 
 }  // namespace pantilt::models

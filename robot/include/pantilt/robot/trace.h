@@ -23,6 +23,12 @@ struct TraceRow {
   bool visible = false;  // the person's centre and head top are inside the image
   control::Command command;
   double alpha_rad = 0.0, beta_rad = 0.0;  // true joint angles (encoders, on the robot)
+  // The encoder readings the controller was given (alpha_rad, beta_rad on the robot): the
+  // joint-limit check measures the command from here. Not in trace.csv.
+  double alpha_read_rad = 0.0, beta_read_rad = 0.0;
+  // Simulation only: a joint rested on its hard stop during the period after this command.
+  // Not in trace.csv.
+  bool at_hard_stop = false;
   double robot_x_m = 0.0, robot_y_m = 0.0, robot_theta_rad = 0.0;
   double human_x_m = 0.0, human_y_m = 0.0;
   double solve_ms = 0.0;

@@ -23,6 +23,10 @@ using robot::FillObservation;
 struct TrueMotion {
   double V_mps = 0.0, omega_r_radps = 0.0;
   double alpha_rad = 0.0, beta_rad = 0.0;
+  // Pan or tilt ended the step on a hard stop: the motor model's position limit, or (hardware
+  // in the loop, where a servo in velocity mode has none) at or past the rig's joint limit,
+  // where the real head's stop would be.
+  bool at_hard_stop = false;
 };
 
 using robot::ActuationFailures;

@@ -31,7 +31,17 @@ struct Metrics {
   double rms_e_h_px = std::numeric_limits<double>::quiet_NaN();  // h - H
   double visible_fraction = std::numeric_limits<double>::quiet_NaN();  // whole run; NaN: no step
   double max_abs_alpha_rad = 0.0;
-  int limit_violations = 0;       // steps with a command or joint beyond a hard limit
+  // Steps whose command breaks a hard limit: a rate beyond its limit, a non-finite value, or a
+  // joint-limit violation.
+  int limit_violations = 0;
+  // Steps whose pan or tilt rate, held one control period from the encoder reading the
+  // controller had, ends more than one encoder tick past a joint limit (or moves a joint
+  // whose reading is not finite).
+  int joint_limit_violations = 0;
+  // Steps after whose command a joint rested on its hard stop (motor model's position limit;
+  // hardware in the loop: at or past the rig's limit). Physics, reported apart from the
+  // commands: the limit layer is meant to stop short of the stop.
+  int hard_stop_steps = 0;
   int fallback_steps = 0;
   int lost_steps = 0;
   double control_effort = 0.0;    // mean of V^2 + omega_r^2 + omega_alpha^2 + omega_beta^2

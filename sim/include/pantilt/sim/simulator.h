@@ -40,6 +40,8 @@ class Simulator final {
   void Apply(const control::Command& command);
   // Runs the physics substeps of one control period.
   void StepControlPeriod();
+  // A joint was on its hard stop at the end of a physics substep of the last control period.
+  bool hit_hard_stop() const { return hit_hard_stop_; }
 
   const WorldState& state() const { return state_; }
   double control_period_s() const { return steps_per_control_ * physics_dt_s_; }
@@ -59,6 +61,7 @@ class Simulator final {
   std::unique_ptr<VisionSensor> vision_;  // sensor.model == vision
   std::uint64_t frame_index_ = 0;
   WorldState state_;
+  bool hit_hard_stop_ = false;
 };
 
 }  // namespace pantilt::sim
