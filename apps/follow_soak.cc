@@ -1,7 +1,8 @@
 // follow_soak: seeded random scenarios x controllers, each run in its own follow_sim process
 // (crashes and hangs are caught, Ipopt stays single-threaded per process), with the invariants
 // follow_sim checks on every control step (finite commands, no command beyond a hard limit, no
-// joint past its limit) summed into one table. A soak can be split into shards over machines
+// joint commanded past its limit; motor hard-stop steps reported beside them) summed into one
+// table. A soak can be split into shards over machines
 // (--shard i/n) and the shards' soak.csv files merged (--merge); an interrupted soak resumes.
 #include <algorithm>
 #include <filesystem>
@@ -45,14 +46,17 @@ struct Args {
 
 constexpr const char* kHeader =
     "scenario_seed,controller,exit_code,timed_out,steps,limit_violations,fallback_steps,"
-    "lost_steps,visible_fraction,rms_e_u_px,no_box_in_view_steps,out_of_image_steps,"
-    "out_of_reach_steps,reacquire_missed,reacquire_times_s";
+    "lost_steps,visible_fraction,rms_e_u_px,joint_limit_violations,hard_stop_steps,"
+    "no_box_in_view_steps,out_of_image_steps,out_of_reach_steps,reacquire_missed,"
+    "reacquire_times_s";
 // The summary metrics soak.csv keeps, in its column order. The last is summary.json's list of
 // re-acquisition times, its numbers joined by ';' (empty: none).
-constexpr const char* kMetrics[] = {"limit_violations",   "fallback_steps",     "lost_steps",
-                                    "visible_fraction",   "rms_e_u_px",         "no_box_in_view_steps",
-                                    "out_of_image_steps", "out_of_reach_steps", "reacquire_missed",
-                                    "reacquire_times_s"};
+constexpr const char* kMetrics[] = {"limit_violations",     "fallback_steps",
+                                    "lost_steps",           "visible_fraction",
+                                    "rms_e_u_px",           "joint_limit_violations",
+                                    "hard_stop_steps",      "no_box_in_view_steps",
+                                    "out_of_image_steps",   "out_of_reach_steps",
+                                    "reacquire_missed",     "reacquire_times_s"};
 constexpr const char* kReacquireTimes = "reacquire_times_s";
 constexpr std::size_t kMetricCount = std::size(kMetrics);
 
@@ -126,7 +130,8 @@ Row ParseCsvLine(const std::string& line, const std::string& where) {
 }
 
 struct Totals {
-  int runs = 0, steps = 0, breaches = 0, crashes = 0, hangs = 0, fallbacks = 0;
+  int runs = 0, steps = 0, breaches = 0, joint_breaches = 0, hard_stops = 0, crashes = 0,
+      hangs = 0, fallbacks = 0;
   double lost_s = 0.0;
   // Step counts of the three-way split (sim/include/pantilt/sim/lost_accounting.h).
   long lost_steps = 0, no_box_in_view = 0, out_of_image = 0, out_of_reach = 0, missed = 0;
@@ -190,6 +195,8 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     if (!r.finished) continue;
     t.steps += r.steps;
     t.breaches += static_cast<int>(MetricValue(r, "limit_violations"));
+    t.joint_breaches += static_cast<int>(MetricValue(r, "joint_limit_violations"));
+    t.hard_stops += static_cast<int>(MetricValue(r, "hard_stop_steps"));
     t.fallbacks += static_cast<int>(MetricValue(r, "fallback_steps"));
     t.lost_s += lost_s(r);
     t.lost_steps += static_cast<long>(MetricValue(r, "lost_steps"));
@@ -201,11 +208,13 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     t.reacquire_s.insert(t.reacquire_s.end(), times.begin(), times.end());
   }
   std::ostringstream md;
-  md << "| controller | runs | steps | invariant breaches | crashes | hangs | fallbacks | "
-        "lost-person time [s] |\n|---|---|---|---|---|---|---|---|\n";
+  // Joint-limit steps are part of the breaches; hard-stop steps are physics, counted apart.
+  md << "| controller | runs | steps | invariant breaches | of them joint-limit | hard-stop steps "
+        "| crashes | hangs | fallbacks | lost-person time [s] |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [name, t] : totals) {
     md << "| " << name << " | " << t.runs << " | " << t.steps << " | " << t.breaches << " | "
-       << t.crashes << " | " << t.hangs << " | " << t.fallbacks << " | " << t.lost_s << " |\n";
+       << t.joint_breaches << " | " << t.hard_stops << " | " << t.crashes << " | " << t.hangs << " | " << t.fallbacks << " | " << t.lost_s << " |\n";
   }
   md << "\nLost-person time split three ways (share of the finished runs' steps; "
         "sim/README.md, *Lost time and re-acquisition*), and the re-acquisition times over all "
