@@ -1,7 +1,8 @@
 // follow_soak: seeded random scenarios x controllers, each run in its own follow_sim process
 // (crashes and hangs are caught, Ipopt stays single-threaded per process), with the invariants
 // follow_sim checks on every control step (finite commands, no command beyond a hard limit, no
-// joint past its limit) summed into one table. A soak can be split into shards over machines
+// joint commanded past its limit; motor hard-stop steps reported beside them) summed into one
+// table. A soak can be split into shards over machines
 // (--shard i/n) and the shards' soak.csv files merged (--merge); an interrupted soak resumes.
 #include <algorithm>
 #include <filesystem>
@@ -19,7 +20,9 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "pantilt/sim/controller_factory.h"
 #include "pantilt/sim/scenario_generator.h"
+#include "pantilt/sim/scenario_loader.h"
 #include "cli_common.h"
 #include "run_matrix.h"
 #include "shard.h"
@@ -45,14 +48,17 @@ struct Args {
 
 constexpr const char* kHeader =
     "scenario_seed,controller,exit_code,timed_out,steps,limit_violations,fallback_steps,"
-    "lost_steps,visible_fraction,rms_e_u_px,no_box_in_view_steps,out_of_image_steps,"
-    "out_of_reach_steps,reacquire_missed,reacquire_times_s";
+    "lost_steps,visible_fraction,rms_e_u_px,joint_limit_violations,hard_stop_steps,"
+    "no_box_in_view_steps,out_of_image_steps,out_of_reach_steps,reacquire_missed,"
+    "reacquire_times_s";
 // The summary metrics soak.csv keeps, in its column order. The last is summary.json's list of
 // re-acquisition times, its numbers joined by ';' (empty: none).
-constexpr const char* kMetrics[] = {"limit_violations",   "fallback_steps",     "lost_steps",
-                                    "visible_fraction",   "rms_e_u_px",         "no_box_in_view_steps",
-                                    "out_of_image_steps", "out_of_reach_steps", "reacquire_missed",
-                                    "reacquire_times_s"};
+constexpr const char* kMetrics[] = {"limit_violations",     "fallback_steps",
+                                    "lost_steps",           "visible_fraction",
+                                    "rms_e_u_px",           "joint_limit_violations",
+                                    "hard_stop_steps",      "no_box_in_view_steps",
+                                    "out_of_image_steps",   "out_of_reach_steps",
+                                    "reacquire_missed",     "reacquire_times_s"};
 constexpr const char* kReacquireTimes = "reacquire_times_s";
 constexpr std::size_t kMetricCount = std::size(kMetrics);
 
@@ -126,7 +132,8 @@ Row ParseCsvLine(const std::string& line, const std::string& where) {
 }
 
 struct Totals {
-  int runs = 0, steps = 0, breaches = 0, crashes = 0, hangs = 0, fallbacks = 0;
+  int runs = 0, steps = 0, breaches = 0, joint_breaches = 0, hard_stops = 0, crashes = 0,
+      hangs = 0, fallbacks = 0;
   double lost_s = 0.0;
   // Step counts of the three-way split (sim/include/pantilt/sim/lost_accounting.h).
   long lost_steps = 0, no_box_in_view = 0, out_of_image = 0, out_of_reach = 0, missed = 0;
@@ -168,9 +175,12 @@ class ControlRates {
   std::map<std::uint64_t, double> hz_;
 };
 
+// Runs as printed from the soak's folder: the program by its full path (a soak's folder and a
+// merged one print the same, so the paths inside stay relative).
 std::string Replay(const Row& r) {
-  return "follow_sim --scenario scenarios/seed" + std::to_string(r.scenario_seed) +
-         ".yaml --controller " + r.controller + " --out runs/replay";
+  return (fs::path(apps::ExecutableDirectory()) / "follow_sim").string() +
+         " --scenario scenarios/seed" + std::to_string(r.scenario_seed) + ".yaml --controller " +
+         r.controller + " --out runs/replay";
 }
 
 std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
@@ -190,6 +200,8 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     if (!r.finished) continue;
     t.steps += r.steps;
     t.breaches += static_cast<int>(MetricValue(r, "limit_violations"));
+    t.joint_breaches += static_cast<int>(MetricValue(r, "joint_limit_violations"));
+    t.hard_stops += static_cast<int>(MetricValue(r, "hard_stop_steps"));
     t.fallbacks += static_cast<int>(MetricValue(r, "fallback_steps"));
     t.lost_s += lost_s(r);
     t.lost_steps += static_cast<long>(MetricValue(r, "lost_steps"));
@@ -201,11 +213,13 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     t.reacquire_s.insert(t.reacquire_s.end(), times.begin(), times.end());
   }
   std::ostringstream md;
-  md << "| controller | runs | steps | invariant breaches | crashes | hangs | fallbacks | "
-        "lost-person time [s] |\n|---|---|---|---|---|---|---|---|\n";
+  // Joint-limit steps are part of the breaches; hard-stop steps are physics, counted apart.
+  md << "| controller | runs | steps | invariant breaches | of them joint-limit | hard-stop steps "
+        "| crashes | hangs | fallbacks | lost-person time [s] |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [name, t] : totals) {
     md << "| " << name << " | " << t.runs << " | " << t.steps << " | " << t.breaches << " | "
-       << t.crashes << " | " << t.hangs << " | " << t.fallbacks << " | " << t.lost_s << " |\n";
+       << t.joint_breaches << " | " << t.hard_stops << " | " << t.crashes << " | " << t.hangs << " | " << t.fallbacks << " | " << t.lost_s << " |\n";
   }
   md << "\nLost-person time split three ways (share of the finished runs' steps; "
         "sim/README.md, *Lost time and re-acquisition*), and the re-acquisition times over all "
@@ -220,8 +234,8 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
        << Quantile(t.reacquire_s, 0.5) << " | " << Quantile(t.reacquire_s, 0.9) << " | "
        << Quantile(t.reacquire_s, 1.0) << " | " << t.missed << " |\n";
   }
-  md << "\nWorst cases (most lost-person time; breaches and failures first; replay from the "
-        "soak's folder):\n\n";
+  md << "\nWorst cases (most lost-person time; breaches and failures first; run each replay "
+        "command in the soak's folder):\n\n";
   for (const auto& [name, t] : totals) {
     std::vector<const Row*> worst = t.rows;
     auto badness = [&](const Row* r) {
@@ -248,8 +262,12 @@ struct Plan {
 };
 
 Plan MakePlan(const Args& args) {
-  Plan p{pantilt::apps::SplitCommas(args.controllers), {}};
+  Plan p{apps::ParseListOf(args.controllers, "--controllers", sim::ControllerNames()), {}};
   if (p.controllers.empty()) throw std::runtime_error("--controllers names no controller");
+  if (args.seed > apps::kMaxSeed - static_cast<std::uint64_t>(args.runs - 1)) {
+    throw std::runtime_error("--seed " + std::to_string(args.seed) + " with --runs " +
+                             std::to_string(args.runs) + " goes past the largest seed, 2^63-1");
+  }
   for (int k = 0; k < args.runs; ++k) p.seeds.push_back(args.seed + static_cast<std::uint64_t>(k));
   return p;
 }
@@ -378,7 +396,7 @@ std::vector<Row> RunShard(const Args& args, const Plan& plan, const apps::Shard&
 
 // The shards' rows, checked against the plan, in the plan's order.
 std::vector<Row> MergeShards(const Args& args, const Plan& plan) {
-  const std::vector<std::string> files = pantilt::apps::SplitCommas(args.merge);
+  const std::vector<std::string> files = pantilt::apps::ParseList(args.merge, "--merge");
   std::map<std::pair<std::uint64_t, std::string>, Row> by_run;
   std::set<std::string> controllers(plan.controllers.begin(), plan.controllers.end());
   for (const auto& file : files) {
@@ -449,6 +467,12 @@ void WriteText(const fs::path& path, const std::string& text) {
 int Run(const Args& args) {
   const Plan plan = MakePlan(args);
   const apps::Shard shard = apps::ParseShard(args.shard);
+  if (args.duration_s > 0.0) {
+    // A duration too long for a run (the loader refuses it, naming the size) fails here, once,
+    // instead of in every run.
+    const std::string yaml = sim::ScenarioYaml(SoakScenario(args, plan.seeds.front()));
+    sim::ParseScenario(sim::ConfigSection::LoadString(yaml, "--duration", {}), "--duration");
+  }
   if (!args.merge.empty() && shard.count != 1) {
     throw std::runtime_error("--merge and --shard exclude each other");
   }
@@ -475,15 +499,19 @@ int main(int argc, char** argv) {
   pantilt::apps::UseStderrLogger("follow_soak");
   Args args;
   CLI::App app{"Soak: seeded random scenarios x controllers, invariants checked on every step."};
-  app.add_option("--runs", args.runs, "number of random scenarios")->check(CLI::PositiveNumber);
-  app.add_option("--controllers", args.controllers, "comma-separated controller names")
-      ->capture_default_str();
+  apps::StandardFlags(app);
+  app.add_option("--runs", args.runs, "number of random scenarios")
+      ->check(apps::IntegerRange(1, 1000000));
+  app.add_option("--controllers", args.controllers, "comma-separated controller names");
   app.add_option("--seed", args.seed, "first scenario seed; run k uses seed + k")
-      ->capture_default_str();
-  app.add_option("--jobs", args.jobs, "parallel processes")->check(CLI::PositiveNumber);
+      ->check(apps::SeedValue());
+  app.add_option("--jobs", args.jobs, "parallel processes")->check(apps::IntegerRange(1, 1024));
   app.add_option("--timeout", args.timeout_s, "seconds before a run counts as hung")
-      ->capture_default_str();
-  app.add_option("--duration", args.duration_s, "override each scenario's 30 s duration");
+      ->check(apps::PositiveSeconds());
+  app.add_option("--duration", args.duration_s,
+                 "override each scenario's duration (default: the generator's 30 s)")
+      ->check(apps::PositiveSeconds())
+      ->default_str("");
   app.add_option("--out", args.out_dir, "output folder (finished runs there are resumed)")
       ->required();
   app.add_option("--shard", args.shard, "run only the seeds seed + k with k % n == i, as i/n")

@@ -8,9 +8,13 @@ trap 'rm -rf "$out"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 "$soak" --runs 50 --seed 1000 --controllers servo --duration 15 --out "$out" --no-progress \
   > "$out/table.md" || fail "soak reported a breach, crash or hang: $(cat "$out/table.md")"
-grep -q "^| servo | 50 | 30000 | 0 | 0 | 0 |" "$out/table.md" || fail "unexpected table: $(cat "$out/table.md")"
+grep -Eq "^\| servo \| 50 \| 30000 \| 0 \| 0 \| [0-9]+ \| 0 \| 0 \|" "$out/table.md" || fail "unexpected table: $(cat "$out/table.md")"
 [ "$(ls "$out/scenarios" | wc -l)" -eq 50 ] || fail "expected 50 replayable scenario files"
-grep -q "replay: \`follow_sim --scenario" "$out/table.md" || fail "no replay command for worst cases"
+# The replay commands run as printed, from the soak's folder.
+replay="$(grep -m1 -o "replay: \`[^\`]*" "$out/table.md" | sed 's/^replay: `//')"
+case "$replay" in /*/follow_sim\ --scenario*) ;; *) fail "no runnable replay command: $replay" ;; esac
+(cd "$out" && eval "$replay --no-plots" > /dev/null 2>&1) || fail "replay failed as printed: $replay"
+[ -s "$out/runs/replay/summary.json" ] || fail "the replay wrote no summary"
 grep -Eq "^\| servo \| [0-9.]+ % \| [0-9.]+ % \| [0-9.]+ % \| [0-9.]+ % \| [0-9]+ \| " "$out/table.md" \
   || fail "no three-way lost-time table: $(cat "$out/table.md")"
 echo "follow_soak: 50 runs, all invariants held"

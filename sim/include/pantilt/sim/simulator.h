@@ -41,6 +41,8 @@ class Simulator final {
   void Apply(const control::Command& command);
   // Runs the physics substeps of one control period.
   void StepControlPeriod();
+  // A joint was on its hard stop at the end of a physics substep of the last control period.
+  bool hit_hard_stop() const { return hit_hard_stop_; }
 
   const WorldState& state() const { return state_; }
   double control_period_s() const { return steps_per_control_ * physics_dt_s_; }
@@ -69,6 +71,7 @@ class Simulator final {
   std::int64_t deliveries_ = 0;  // boxes delivered so far (sensor.rate_hz)
   Measurement latest_;
   double latest_capture_t_s_ = 0.0;
+  bool hit_hard_stop_ = false;
 };
 
 }  // namespace pantilt::sim
