@@ -13,9 +13,6 @@ bool SensorOptions::IsValid(std::string* error) const {
   if (!(noise_px >= 0.0) || !std::isfinite(noise_px)) return fail("noise_px must be >= 0");
   if (!(latency_s >= 0.0) || latency_s > 5.0) return fail("latency_s must be in [0, 5]");
   if (!(rate_hz >= 0.0) || !std::isfinite(rate_hz)) return fail("rate_hz must be >= 0");
-  if (model == SensorModel::kIdeal && (latency_s > 0.0 || rate_hz > 0.0)) {
-    return fail("the ideal sensor has no latency or rate: use model noisy or vision");
-  }
   if (!(dropout_prob >= 0.0 && dropout_prob <= 1.0)) return fail("dropout_prob must be in [0, 1]");
   for (const auto& [t0, t1] : occlusions_s) {
     if (!(t0 <= t1)) return fail("each occlusion interval needs t0 <= t1");

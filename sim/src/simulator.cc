@@ -53,18 +53,19 @@ const WorldState& Simulator::WorldAt(double t_s) const {
 
 Measurement Simulator::Perceive() {
   const SensorOptions& o = scenario_.sensor;
+  const bool ideal = o.model == SensorModel::kIdeal;  // no pipeline: exact, every step
+  const double rate_hz = ideal ? 0.0 : o.rate_hz;
   const double t = state_.t_s;
   // Deliveries are due at k / rate_hz (counted, so the schedule never drifts).
-  const bool due = !(o.rate_hz > 0.0) || deliveries_ == 0 ||
-                   t >= static_cast<double>(deliveries_) / o.rate_hz - 1e-9;
+  const bool due = !(rate_hz > 0.0) || deliveries_ == 0 ||
+                   t >= static_cast<double>(deliveries_) / rate_hz - 1e-9;
   if (!due) return latest_;
   ++deliveries_;
-  if (o.rate_hz > 0.0) {
+  if (rate_hz > 0.0) {
     // A rate at or above the control rate delivers every step, not a backlog.
-    deliveries_ = std::max(deliveries_, static_cast<std::int64_t>(std::floor(t * o.rate_hz + 1e-9)) + 1);
+    deliveries_ = std::max(deliveries_, static_cast<std::int64_t>(std::floor(t * rate_hz + 1e-9)) + 1);
   }
-  const double latency_s = scenario_.sensor.model == SensorModel::kIdeal ? 0.0 : o.latency_s;
-  latest_capture_t_s_ = t - latency_s;
+  latest_capture_t_s_ = t - (ideal ? 0.0 : o.latency_s);
   latest_ = vision_ ? vision_->Measure(WorldAt(latest_capture_t_s_), frame_index_++)
                     : sensor_.Measure(t);
   return latest_;

@@ -63,19 +63,26 @@ TEST(LatencyCompensation, ReducesTheMpcTrackingErrorUnderAFixedLatency) {
   EXPECT_LT(on.rms_e_h_px, off.rms_e_h_px);
 }
 
-TEST(PerceptionPipeline, TheIdealSensorHasNoLatencyOrRate) {
+TEST(PerceptionPipeline, ANegativeRateFailsAtItsKey) {
   try {
-    LoadScenario("paper-circle", {"sensor.model=ideal", "sensor.rate_hz=10"});
+    LoadScenario("paper-circle", {"sensor.model=noisy", "sensor.rate_hz=-1"});
     FAIL() << "accepted";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("(--set): key 'sensor.rate_hz'"), std::string::npos)
         << e.what();
   }
-  try {
-    LoadScenario("paper-circle", {"sensor.model=noisy", "sensor.rate_hz=-1"});
-    FAIL() << "accepted";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("rate_hz"), std::string::npos) << e.what();
+}
+
+// The ideal sensor ignores the pipeline's keys: --sensor ideal runs any scenario exactly.
+TEST(PerceptionPipeline, TheIdealSensorIgnoresLatencyAndRate) {
+  const Scenario s = LoadScenario("paper-circle", {"sensor.model=ideal", "sensor.latency_s=0.2",
+                                                   "sensor.rate_hz=10", "duration_s=0.2"});
+  Simulator sim(s, 1);
+  for (int k = 0; k < 8; ++k) {
+    const control::Observation o = sim.Observe();
+    EXPECT_TRUE(o.valid) << k;
+    EXPECT_EQ(o.age_s, 0.0) << k;
+    sim.StepControlPeriod();
   }
 }
 

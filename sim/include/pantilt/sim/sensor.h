@@ -18,7 +18,7 @@ enum class SensorModel { kIdeal, kNoisy, kVision };
 
 struct SensorOptions {
   SensorModel model = SensorModel::kIdeal;
-  // noisy and vision (the perception pipeline of a real robot):
+  // noisy and vision (the perception pipeline of a real robot); the ideal sensor ignores them:
   double latency_s = 0.0;  // the box describes the image this long ago (capture to delivery)
   // Boxes delivered per second; between deliveries the controller gets the latest one again,
   // older by then (Observation::age_s). 0, or a rate at or above the control rate: a box every
