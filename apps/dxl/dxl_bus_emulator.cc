@@ -5,9 +5,11 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -66,7 +68,7 @@ int main(int argc, char** argv) {
   app.add_option("--delay", faults.reply_delay_s, "delay every reply by this many seconds")->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   app.add_option("--hw-error", hw_error, "raise a hardware error: ID:BITS[:AT_S] (bits as in register 70)")->capture_default_str();
-  app.add_option("--vanish-after", vanish_after_s, "close the port after this many seconds")->capture_default_str();
+  app.add_option("--vanish-after", vanish_after_s, "close the port this many seconds after the first packet (a client that starts slowly still gets its run)")->capture_default_str();
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until a signal)")->capture_default_str();
   app.add_option("--record", record, "write every goal applied to this CSV file on exit");
   app.add_option("--seed", seed, "random seed of the fault injection")->capture_default_str();
@@ -105,6 +107,7 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
     const auto t0 = std::chrono::steady_clock::now();
+    double first_packet_t_s = std::numeric_limits<double>::quiet_NaN();
     while (!g_stop) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -114,7 +117,10 @@ int main(int argc, char** argv) {
                   << " on id " << fault.id << "\n";
         fault.pending = false;
       }
-      if (vanish_after_s > 0.0 && t >= vanish_after_s && emulator.running()) {
+      // The vanish clock starts with the client's first packet, not with this process: a
+      // client slow to start (networks to load, a loaded machine) must still meet the bus.
+      if (!std::isfinite(first_packet_t_s) && emulator.counters().packets > 0) first_packet_t_s = t;
+      if (vanish_after_s > 0.0 && t - first_packet_t_s >= vanish_after_s && emulator.running()) {
         emulator.Vanish();
         std::cerr << "dxl_bus_emulator: port closed (vanish)\n";
       }

@@ -107,7 +107,7 @@ TEST(WorldRoom, VisibleIsZeroBehindAnOccluderAndInAnOcclusionWindow) {
 // and the reference law, everyone stays half a metre inside the room for the whole run.
 TEST(WorldRoom, EveryShippedWalkFitsItsRoom) {
   for (const std::string& name : ListScenarios()) {
-    const Scenario s = LoadScenario(name, {"sensor.model=ideal"});
+    const Scenario s = LoadScenario(name, {"sensor.model=ideal", "sensor.latency_s=0"});
     auto c = MakeController("servo", s);
     const RunResult r = RunClosedLoop(s, *c, RunOptions{});
     for (const TraceRow& row : r.rows) {
