@@ -15,6 +15,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -405,10 +406,28 @@ nlohmann::ordered_json Pipeline::Summary() const {
   return j;
 }
 
+// A frame of another shape than the robot file's camera would be stretched to it: the pixels
+// the controller reads would not be the camera's. Another size of the same shape is scaled.
+void CheckInputSize(cv::VideoCapture& camera, const robot::RobotConfig& config) {
+  const int w = static_cast<int>(camera.get(cv::CAP_PROP_FRAME_WIDTH));
+  const int h = static_cast<int>(camera.get(cv::CAP_PROP_FRAME_HEIGHT));
+  const int cw = config.camera.width_px, ch = config.camera.height_px;
+  if (w <= 0 || h <= 0 || (w == cw && h == ch)) return;
+  const std::string sizes = std::to_string(w) + "x" + std::to_string(h) + " input, " +
+                            std::to_string(cw) + "x" + std::to_string(ch) + " camera.width_px x height_px";
+  if (std::abs(static_cast<double>(w) * ch - static_cast<double>(h) * cw) > 0.01 * w * ch) {
+    throw std::runtime_error("--input: " + sizes + ": another aspect ratio; give a robot file "
+                             "(--robot/--set camera.*) for this camera");
+  }
+  spdlog::warn("--input: {}: every frame is scaled to the camera's size", sizes);
+}
+
 int Run(const Args& args) {
   const robot::RobotConfig config = robot::LoadRobotConfig(args.robot, args.overrides);
   auto controller = robot::MakeController(args.controller, config);
+  if (!args.video.empty()) apps::RequireWritableFile(args.video, "--video");
   cv::VideoCapture camera = OpenCamera(args.input);
+  CheckInputSize(camera, config);
   const bool device = args.input.find_first_not_of("0123456789") == std::string::npos;
   perception::TrackPipeline tracker(cv::Size(config.camera.width_px, config.camera.height_px),
                                     perception::ParseTrackerConfig(args.tracker).tracker);
@@ -438,6 +457,7 @@ int Run(const Args& args) {
     video.emplace(args.video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
                   fps > 0.0 ? fps : config.control_hz,
                   cv::Size(config.camera.width_px, config.camera.height_px));
+    if (!video->isOpened()) throw std::runtime_error("--video " + args.video + ": cannot write");
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -500,19 +520,22 @@ int main(int argc, char** argv) {
   Args args;
   CLI::App app{"Follow a person with the robot: camera, detector, FlowTrack++, controller, "
                "Dynamixel drivers."};
+  apps::StandardFlags(app);
   app.add_option("--input", args.input, "camera device number (V4L2) or a video file")->required();
   app.add_option("--robot", args.robot,
                  "robot file (NAME in robot/robots, or a path): camera, joints, base, bus, "
-                 "controller settings")
-      ->capture_default_str();
+                 "controller settings");
   app.add_option("--controller", args.controller, "servo, mpc, mpc-ipopt or mpc-ceres")
-      ->capture_default_str();
-  app.add_option("--set", args.overrides, "override any robot key, e.g. rates.control_hz=30");
-  app.add_option("--port", args.port, "serial port of the Dynamixel bus (default: bus.port)");
-  app.add_option("--baud", args.baud_bps, "baud rate (default: bus.baud_bps)");
+      ->check(CLI::IsMember(robot::ControllerNames()));
+  app.add_option("--set", args.overrides, "override any robot key, e.g. rates.control_hz=30")
+      ->default_str("");
+  auto* port = app.add_option("--port", args.port, "serial port of the Dynamixel bus (default: bus.port)");
+  app.add_option("--baud", args.baud_bps, "baud rate (default: bus.baud_bps)")->default_str("");
   app.add_flag("--dry-run", args.dry_run,
-               "drive an emulated bus (dxl_bus_emulator on a pty) instead of --port");
-  app.add_option("--duration", args.duration_s, "stop after this many seconds (0: until SIGINT)");
+               "drive an emulated bus (dxl_bus_emulator on a pty) instead of --port")
+      ->excludes(port);
+  app.add_option("--duration", args.duration_s, "stop after this many seconds (0: until SIGINT)")
+      ->check(apps::SecondsOrZero());
   app.add_option("--video", args.video, "write the camera view with box and tracker state (AVI)");
   app.add_option("--tracker", args.tracker,
                  "FlowTrack++ configuration, as follow_track's --config (perception/README.md)")

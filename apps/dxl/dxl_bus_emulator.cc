@@ -13,6 +13,7 @@
 
 #include "pantilt/drivers/control_table.h"
 #include "pantilt/drivers/dxl_emulator.h"
+#include "cli_common.h"
 
 namespace {
 
@@ -43,6 +44,7 @@ HardwareFault ParseFault(const std::string& text) {
 int main(int argc, char** argv) {
   namespace xs = pantilt::drivers::xseries;
   CLI::App app{"Emulated Dynamixel X-series bus on a pseudo-terminal"};
+  pantilt::apps::StandardFlags(app);
   std::vector<int> ids = {1, 2};
   std::vector<int> wheel_ids;
   std::string link, record, hw_error;
@@ -51,28 +53,33 @@ int main(int argc, char** argv) {
   unsigned seed = 1;
   int baud_bps = 0;
   app.add_option("--ids", ids, "servo ids (0-252) in position mode (pan, tilt)")
-      ->delimiter(',')->check(CLI::Range(0, 252))->capture_default_str();
+      ->delimiter(',')->check(pantilt::apps::IntegerRange(0, 252));
   app.add_option("--wheel-ids", wheel_ids, "servo ids (0-252) in velocity mode (wheels)")
-      ->delimiter(',')->check(CLI::Range(0, 252));
+      ->delimiter(',')->check(pantilt::apps::IntegerRange(0, 252));
   app.add_option("--baud", baud_bps, "the servos' baud rate: they are deaf to a host at another one "
                                      "(0: answer at any; factory-fresh servos run at 57600)")
-      ->capture_default_str();
+      ->check(pantilt::apps::IntegerRange(0, 10500000));
   app.add_option("--link", link, "also make the port reachable at this path (a symlink); an existing "
                                  "path is refused unless it is a dead emulator's link");
-  app.add_option("--corrupt-rate", faults.corrupt_byte_rate, "probability of flipping a reply byte")->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
-  app.add_option("--drop-rate", faults.drop_reply_rate, "probability of dropping a reply")->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
-  app.add_option("--delay", faults.reply_delay_s, "delay every reply by this many seconds")->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--hw-error", hw_error, "raise a hardware error: ID:BITS[:AT_S] (bits as in register 70)")->capture_default_str();
-  app.add_option("--vanish-after", vanish_after_s, "close the port after this many seconds")->capture_default_str();
-  app.add_option("--duration", duration_s, "exit after this many seconds (0: until a signal)")->capture_default_str();
+  app.add_option("--corrupt-rate", faults.corrupt_byte_rate, "probability of flipping a reply byte")
+      ->check(pantilt::apps::FiniteRange(0.0, 1.0));
+  app.add_option("--drop-rate", faults.drop_reply_rate, "probability of dropping a reply")
+      ->check(pantilt::apps::FiniteRange(0.0, 1.0));
+  app.add_option("--delay", faults.reply_delay_s, "delay every reply by this many seconds")
+      ->check(pantilt::apps::FiniteRange(0.0, 10.0));
+  app.add_option("--hw-error", hw_error, "raise a hardware error: ID:BITS[:AT_S] (bits as in register 70)");
+  app.add_option("--vanish-after", vanish_after_s, "close the port after this many seconds (0: never)")
+      ->check(pantilt::apps::SecondsOrZero());
+  app.add_option("--duration", duration_s, "exit after this many seconds (0: until a signal)")
+      ->check(pantilt::apps::SecondsOrZero());
   app.add_option("--record", record, "write every goal applied to this CSV file on exit");
-  app.add_option("--seed", seed, "random seed of the fault injection")->capture_default_str();
+  app.add_option("--seed", seed, "random seed of the fault injection")
+      ->check(pantilt::apps::IntegerRange(0, 4294967295LL));
   CLI11_PARSE(app, argc, argv);
 
   try {
+    // Found out now, not after a whole session whose record would then be lost.
+    if (!record.empty()) pantilt::apps::RequireWritableFile(record, "--record");
     pantilt::drivers::DxlEmulator::Options options;
     for (int id : ids) {
       pantilt::drivers::DxlEmulator::ServoConfig servo;

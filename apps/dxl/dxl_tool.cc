@@ -16,6 +16,7 @@
 #include "pantilt/drivers/dxl_bus.h"
 #include "pantilt/drivers/dynamixel.h"
 #include "pantilt/drivers/transport.h"
+#include "cli_common.h"
 
 namespace {
 
@@ -398,6 +399,7 @@ int ShowState(drv::DxlBus& bus, const std::vector<int>& ids, int count, double r
 
 int main(int argc, char** argv) {
   CLI::App app{"Dynamixel X-series bench tool (Protocol 2.0). Angles in degrees unless --rad."};
+  pantilt::apps::StandardFlags(app);
   app.require_subcommand(1);
   app.fallthrough();  // global options (--baud, --rad, ...) may also follow the subcommand
   std::string port;

@@ -24,6 +24,7 @@
 #include "pantilt/perception/otb_metrics.h"
 #include "pantilt/perception/tracker_config.h"
 #include "real_bench.h"
+#include "cli_common.h"
 
 namespace {
 
@@ -206,7 +207,9 @@ int main(int argc, char** argv) {
   bool quick = false, write_only = false, no_coast = false;
   std::uint64_t seed = 1;
   CLI::App app{"Rendered tracking benchmark: FlowTrack++ vs OpenCV trackers"};
-  app.add_option("--frames", frames, "frames per sequence")->check(CLI::Range(2, 100000));
+  pantilt::apps::StandardFlags(app);
+  app.add_option("--frames", frames, "frames per sequence")
+      ->check(pantilt::apps::IntegerRange(2, 100000));
   app.add_option("--write", write_dir, "also save the sequences as OTB folders here");
   app.add_flag("--write-only", write_only, "save the sequences (--write) and track nothing");
   app.add_option("--sequences", sequences, "comma list of sequences to use (default: all)");

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pantilt/perception/otb_metrics.h"
+#include "cli_common.h"
 
 namespace {
 
@@ -86,12 +87,14 @@ void Print(const std::string& name, const OtbMetrics& m, double fps) {
 int main(int argc, char** argv) {
   std::string pred, gt, curve_csv;
   CLI::App app{"OTB success/precision metrics for follow_track output"};
+  pantilt::apps::StandardFlags(app);
   app.add_option("--pred", pred, "boxes.csv, or a folder holding SEQ/boxes.csv")->required();
   app.add_option("--gt", gt, "groundtruth.txt, or a folder holding SEQ/groundtruth(_rect).txt")
       ->required();
   app.add_option("--curve", curve_csv, "write the overall success curve (threshold,success) here");
   CLI11_PARSE(app, argc, argv);
   try {
+    if (!curve_csv.empty()) pantilt::apps::RequireWritableFile(curve_csv, "--curve");
     std::vector<OtbMetrics> all;
     double fps_sum = 0.0;
     int fps_count = 0;
@@ -124,11 +127,12 @@ int main(int argc, char** argv) {
     const OtbMetrics total = CombineOtb(all);
     Print("ALL", total, fps_count > 0 ? fps_sum / fps_count : 0.0);
     if (!curve_csv.empty()) {
-      std::ofstream out(curve_csv);
+      std::ostringstream out;
       out << "threshold,success\n";
       for (std::size_t i = 0; i < total.thresholds.size(); ++i) {
         out << total.thresholds[i] << ',' << total.success[i] << '\n';
       }
+      pantilt::apps::WriteFileAtomically(curve_csv, out.str());
     }
     return 0;
   } catch (const std::exception& e) {

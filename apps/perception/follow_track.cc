@@ -24,6 +24,7 @@
 #include "pantilt/perception/flowtrack.h"
 #include "pantilt/perception/track_starter.h"
 #include "pantilt/perception/tracker_config.h"
+#include "cli_common.h"
 
 namespace {
 
@@ -118,9 +119,6 @@ void DrawOverlay(cv::Mat* frame, const cv::Rect2d& box, double score, const std:
 int Run(const Args& args) {
   cv::setNumThreads(1);
   // Bad arguments fail before any output is written.
-  if (args.detector != "yolo" && args.detector != "fastestdet") {
-    throw std::invalid_argument("--detector must be yolo or fastestdet");
-  }
   std::optional<cv::Rect2d> init;
   if (!args.init.empty()) init = ParseBox(args.init);
   const TrackerConfig config = ParseTrackerConfig(args.config);
@@ -142,8 +140,10 @@ int Run(const Args& args) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   FrameSource source(args.input);
-  fs::create_directories(args.out_dir);
-  std::ofstream csv(fs::path(args.out_dir) / "boxes.csv");
+  if (!args.video.empty()) pantilt::apps::RequireWritableFile(args.video, "--video");
+  // boxes.csv and summary.json appear only when the whole input was tracked.
+  pantilt::apps::OutputFolder out(args.out_dir);
+  std::ofstream csv(out.Stage("boxes.csv"));
   if (!csv)
     throw std::runtime_error("cannot write " + (fs::path(args.out_dir) / "boxes.csv").string());
   csv << "frame,x,y,w,h,score,state\n";
@@ -160,7 +160,7 @@ int Run(const Args& args) {
   cv::Mat frame;
   int index = 0, tracked = 0;
   double track_ms = 0.0;
-  while ((args.max_frames <= 0 || index < args.max_frames) && source.Next(&frame)) {
+  while ((args.max_frames == 0 || index < args.max_frames) && source.Next(&frame)) {
     ++index;
     cv::Rect2d box;
     double score = 0.0;
@@ -212,7 +212,12 @@ int Run(const Args& args) {
                             {"backbone", ToString(options.backbone)},
                             {"flow_frames", options.flow_frames},
                             {"recovery", options.recovery}};
-  std::ofstream(fs::path(args.out_dir) / "summary.json") << summary.dump(2) << "\n";
+  if (!csv.flush()) {
+    throw std::runtime_error("cannot write " + (fs::path(args.out_dir) / "boxes.csv").string());
+  }
+  csv.close();
+  out.Write("summary.json", summary.dump(2) + "\n");
+  out.Commit();
   std::cout << "frames " << index << ", tracked " << tracked << ", tracker " << ms
             << " ms/frame -> " << (fs::path(args.out_dir) / "boxes.csv").string() << "\n";
   return 0;
@@ -223,30 +228,47 @@ int Run(const Args& args) {
 int main(int argc, char** argv) {
   Args args;
   CLI::App app{"Person detection and FlowTrack++ tracking on a video or image folder"};
+  pantilt::apps::StandardFlags(app);
   app.add_option("--input", args.input, "video file or OTB-style image folder")->required();
   app.add_option("--init", args.init, "initial box x,y,w,h (skips the detector start rule)");
   app.add_option("--out", args.out_dir, "output folder for boxes.csv and summary.json")->required();
-  app.add_option("--detector", args.detector, "yolo | fastestdet");
+  app.add_option("--detector", args.detector, "yolo | fastestdet")
+      ->check(CLI::IsMember({"yolo", "fastestdet"}));
   app.add_option("--config", args.config,
                  "tracker configuration: default | plain, then key=value overrides "
                  "(perception/README.md), e.g. default,k=2");
   app.add_option("--backbone", args.backbone, "NanoTrack backbone v1 | v2 | v3");
-  app.add_option("--k", args.flow_frames, "flow aggregation frames K (0 = none)");
-  app.add_option("--interval", args.flow_interval, "store one frame for aggregation every N");
+  app.add_option("--k", args.flow_frames, "flow aggregation frames K (0 = none; default: --config's)")
+      ->check(pantilt::apps::IntegerRange(0, 64))
+      ->default_str("");
+  app.add_option("--interval", args.flow_interval,
+                 "store one frame for aggregation every N (default: --config's)")
+      ->check(pantilt::apps::IntegerRange(1, 1000))
+      ->default_str("");
   app.add_flag("--no-recovery", args.no_recovery, "disable Algorithm 1 failure recovery");
   app.add_flag("--no-distractors", args.no_distractors, "disable distractor suppression");
   app.add_flag("--no-coast", args.no_coast,
                "do not coast at the target's earlier velocity while a look-alike is near");
   app.add_flag("--no-flow-search", args.no_flow_search,
                "centre the search on the smoothed velocity, not the target's flow");
-  app.add_option("--size-lr", args.size_lr, "box size learning rate (default 0.39)");
+  // The defaults are --config's; -1 in Args only means "not given".
+  app.add_option("--size-lr", args.size_lr, "box size learning rate (default: --config's, 0.39)")
+      ->check(pantilt::apps::FiniteRange(0.0, 1.0))
+      ->default_str("");
   app.add_option("--distractor-penalty", args.distractor_penalty,
-                 "strength of the distractor penalty (default 20)");
+                 "strength of the distractor penalty (default: --config's, 20)")
+      ->check(pantilt::apps::FiniteRange(0.0, 1e6))
+      ->default_str("");
   app.add_option("--peak-ratio", args.peak_ratio,
-                 "secondary peaks above this share of the best become distractors (default 0.5)");
+                 "secondary peaks above this share of the best become distractors (default: "
+                 "--config's, 0.5)")
+      ->check(pantilt::apps::FiniteRange(1e-6, 1.0))
+      ->default_str("");
   app.add_flag("--confirm", args.confirm, "the detector must confirm a re-found person");
   app.add_option("--video", args.video, "write an overlay video (MJPG AVI) to this file");
-  app.add_option("--max-frames", args.max_frames, "stop after this many frames");
+  app.add_option("--max-frames", args.max_frames, "stop after this many frames (default: all)")
+      ->check(pantilt::apps::IntegerRange(1, 2147483647))
+      ->default_str("");
   CLI11_PARSE(app, argc, argv);
   try {
     return Run(args);

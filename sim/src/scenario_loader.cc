@@ -56,25 +56,35 @@ void RequireRunFits(const ConfigSection& root, const ConfigSection& rates, const
   }
 }
 
+// Through the checked reader, so that a rule of TrajectorySpec::IsValid is blamed on the key
+// that broke it, not always on `type`.
 TrajectorySpec ReadTrajectory(ConfigSection s) {
   TrajectorySpec t;
-  const std::string type = s.Choice(
-      "type", "static", {"static", "circle", "line", "stop_and_go", "figure_eight", "random_walk"});
-  ParseTrajectoryType(type, &t.type);
-  t.center_m = Point(s, "center_m", t.center_m);
-  t.radius_m = s.Number("radius_m", t.radius_m);
-  t.rate_radps = s.Number("rate_radps", t.rate_radps);
-  t.phase_rad = s.Number("phase_rad", t.phase_rad);
-  t.start_m = Point(s, "start_m", t.start_m);
-  t.heading_rad = s.Number("heading_rad", t.heading_rad);
-  t.speed_mps = s.Number("speed_mps", t.speed_mps);
-  t.walk_s = s.Number("walk_s", t.walk_s);
-  t.stop_s = s.Number("stop_s", t.stop_s);
-  t.turn_rate_std_radps = s.Number("turn_rate_std_radps", t.turn_rate_std_radps);
-  t.start_delay_s = s.Number("start_delay_s", t.start_delay_s);
+  robot::CheckedReader<TrajectorySpec> r(
+      &t, [](const TrajectorySpec& x, std::string* why) { return x.IsValid(why); });
+#define PANTILT_TRAJECTORY(member) [](TrajectorySpec& x) -> auto& { return x.member; }
+  r.Custom(s, "type", PANTILT_TRAJECTORY(type), [&] {
+    TrajectoryType type = t.type;
+    ParseTrajectoryType(s.Choice("type", "static",
+                                 {"static", "circle", "line", "stop_and_go", "figure_eight",
+                                  "random_walk"}),
+                        &type);
+    return type;
+  });
+  r.Custom(s, "center_m", PANTILT_TRAJECTORY(center_m), [&] { return Point(s, "center_m", t.center_m); });
+  r.Number(s, "radius_m", PANTILT_TRAJECTORY(radius_m));
+  r.Number(s, "rate_radps", PANTILT_TRAJECTORY(rate_radps));
+  r.Number(s, "phase_rad", PANTILT_TRAJECTORY(phase_rad));
+  r.Custom(s, "start_m", PANTILT_TRAJECTORY(start_m), [&] { return Point(s, "start_m", t.start_m); });
+  r.Number(s, "heading_rad", PANTILT_TRAJECTORY(heading_rad));
+  r.Number(s, "speed_mps", PANTILT_TRAJECTORY(speed_mps));
+  r.Number(s, "walk_s", PANTILT_TRAJECTORY(walk_s));
+  r.Number(s, "stop_s", PANTILT_TRAJECTORY(stop_s));
+  r.Number(s, "turn_rate_std_radps", PANTILT_TRAJECTORY(turn_rate_std_radps));
+  r.Number(s, "start_delay_s", PANTILT_TRAJECTORY(start_delay_s));
+#undef PANTILT_TRAJECTORY
   s.RejectUnknownKeys();
-  std::string why;
-  if (!t.IsValid(&why)) s.Fail("type", why);
+  r.Check(s, "type");
   return t;
 }
 

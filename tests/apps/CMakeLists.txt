@@ -26,6 +26,9 @@ add_test(NAME follow_robot.links_no_simulator
 add_test(NAME follow_track_eval.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_track_eval_test.sh
                  $<TARGET_FILE_DIR:follow_track>)
+# Every program's bad invocations (exit code, first stderr line, nothing left behind): seconds.
+add_test(NAME programs.bad_invocations
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad_invocations_test.sh $<TARGET_FILE_DIR:follow_sim>)
 # The Slurm job-array templates on a one-node cluster the test starts itself (skipped, exit 77,
 # only where the daemons cannot run).
 add_test(NAME slurm.campaign
