@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "cli_common.h"
 #include "shard.h"
 #include "sweep_spec.h"
 
@@ -82,3 +83,85 @@ TEST_F(SpecHashTest, ChangesWithWhatDecidesTheRuns) {
 
 }  // namespace
 }  // namespace pantilt::apps
+
+namespace cli_tests {
+
+namespace fs = std::filesystem;
+using pantilt::apps::OutputFolder;
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("pantilt_cli_test_" + name);
+  fs::remove_all(dir);
+  return dir;
+}
+
+TEST(OutputFolder, AFailedRunTakesBackTheFoldersItMadeAndLeavesNoResult) {
+  const fs::path root = FreshDir("failed");
+  {
+    OutputFolder out(root / "a" / "b");
+    out.Write("summary.json", "{}");
+    EXPECT_FALSE(fs::exists(root / "a" / "b" / "summary.json"));  // staged, not yet a result
+  }  // no Commit: the run failed
+  EXPECT_FALSE(fs::exists(root));
+}
+
+TEST(OutputFolder, ACommittedRunRenamesItsFilesAndKeepsOtherFiles) {
+  const fs::path root = FreshDir("committed");
+  fs::create_directories(root);
+  std::ofstream(root / "notes.txt") << "mine";
+  std::ofstream(root / "fig5_errors.png") << "old plot";
+  {
+    OutputFolder out(root);
+    out.Write("trace.csv", "t\n");
+    out.RemoveStale({"fig5_*.png"});
+    out.Commit();
+  }
+  EXPECT_TRUE(fs::exists(root / "trace.csv"));
+  EXPECT_TRUE(fs::exists(root / "notes.txt"));
+  EXPECT_FALSE(fs::exists(root / "fig5_errors.png"));
+  EXPECT_FALSE(fs::exists(root / ".trace.csv.tmp"));
+  fs::remove_all(root);
+}
+
+TEST(OutputFolder, AFailedRunInAnExistingFolderKeepsTheFolderAndItsFiles) {
+  const fs::path root = FreshDir("existing");
+  fs::create_directories(root);
+  std::ofstream(root / "trace.csv") << "an earlier result";
+  { OutputFolder out(root); out.Write("trace.csv", "half"); }
+  std::ifstream in(root / "trace.csv");
+  std::string text;
+  std::getline(in, text);
+  EXPECT_EQ(text, "an earlier result");
+  fs::remove_all(root);
+}
+
+TEST(CliLists, RejectEmptyAndRepeatedItems) {
+  EXPECT_EQ(pantilt::apps::ParseList("servo,mpc", "--controllers"),
+            (std::vector<std::string>{"servo", "mpc"}));
+  EXPECT_THROW(pantilt::apps::ParseList("1,,2", "--seeds"), std::exception);
+  EXPECT_THROW(pantilt::apps::ParseList("1,2,", "--seeds"), std::exception);
+  EXPECT_THROW(pantilt::apps::ParseList("servo,servo", "--controllers"), std::exception);
+  EXPECT_THROW(pantilt::apps::ParseListOf("pid", "--controllers", {"servo"}), std::exception);
+}
+
+TEST(CliSeeds, AcceptUpTo2To63Minus1AndNothingElse) {
+  EXPECT_EQ(pantilt::apps::ParseSeed("9223372036854775807", "--seed"), 9223372036854775807ull);
+  for (const char* bad : {"9223372036854775808", "99999999999999999999", "-1", "1.5", "", "1e3"}) {
+    EXPECT_THROW(pantilt::apps::ParseSeed(bad, "--seed"), std::exception) << bad;
+  }
+}
+
+TEST(CliValidators, RefuseNaNInfinityAndOutOfRangeWithShortMessages) {
+  auto check = [](const CLI::Validator& v, std::string text) { return v(text); };
+  EXPECT_EQ(check(pantilt::apps::PositiveSeconds(), "2.5"), "");
+  EXPECT_NE(check(pantilt::apps::PositiveSeconds(), "nan"), "");
+  EXPECT_NE(check(pantilt::apps::PositiveSeconds(), "inf"), "");
+  EXPECT_NE(check(pantilt::apps::PositiveSeconds(), "0"), "");
+  EXPECT_EQ(check(pantilt::apps::SecondsOrZero(), "0"), "");
+  EXPECT_NE(check(pantilt::apps::SecondsOrZero(), "-1"), "");
+  const std::string range = check(pantilt::apps::FiniteRange(0.0, 1.0), "2");
+  EXPECT_EQ(range, "'2' is outside 0 .. 1");
+  EXPECT_NE(check(pantilt::apps::IntegerRange(1, 10), "2.5"), "");
+}
+
+}  // namespace cli_tests

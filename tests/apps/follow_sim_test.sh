@@ -38,6 +38,10 @@ for png in figure5 fig5_pan_tilt_rates fig5_base_speed fig5_errors fig5_half_hei
            paths; do
   [ -s "$out/p/$png.png" ] || fail "missing plot $png.png"
 done
+# A rerun without plots removes the plots of the earlier trace (follow_sim owns them).
+run --seed 4 --out "$out/p" --no-plots >/dev/null
+ls "$out/p"/*.png >/dev/null 2>&1 && fail "stale plots left beside a new trace: $(ls "$out/p")"
+[ -s "$out/p/trace.csv" ] || fail "the rerun wrote no trace"
 
 if "$bin" --scenario paper-circle --set camera.fq_px=3 --out "$out/e" 2>"$out/err.txt"; then
   fail "an unknown --set key was accepted"
