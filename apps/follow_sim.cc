@@ -177,6 +177,18 @@ int Run(const Args& args) {
             << px(m.rms_e_v_px) << ", e_h " << px(m.rms_e_h_px) << " (after " << m.settle_s
             << " s), visible " << 100.0 * m.visible_fraction << " %, limit violations "
             << m.limit_violations << "\n";
+  if (std::isfinite(m.person_height_raw_m)) {
+    // Height estimation on: what it found and what the controller ended up using.
+    auto seconds = [](double t) {
+      std::ostringstream text;
+      if (std::isfinite(t)) text << "from " << t << " s"; else text << "never";
+      return text.str();
+    };
+    std::cout << "person height: true " << scenario.person.body.height_m << " m, estimate "
+              << m.person_height_raw_m << " m, applied " << m.person_height_applied_m
+              << " m (assumed " << scenario.controller.assumed_person_height_m
+              << " m until confident), within 5 % " << seconds(m.height_within_5pct_s) << "\n";
+  }
   std::cout << "wrote " << (out / "trace.csv").string() << " and "
             << (out / "summary.json").string() << "\n";
   if (!args.no_plots) {
