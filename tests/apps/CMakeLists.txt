@@ -6,6 +6,9 @@ add_test(NAME follow_sim.end_to_end
 add_test(NAME follow_compare.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_compare_test.sh
                  $<TARGET_FILE:follow_compare> ${CMAKE_CURRENT_SOURCE_DIR}/data/servo-fast.yaml)
+# The README's rendered-camera line example (20 s of rendered frames, about a minute of CPU).
+add_test(NAME follow_sim.readme_line_vision
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_line_vision_test.sh $<TARGET_FILE:follow_sim>)
 # The plot scripts (Debian's python3-matplotlib) on a short run, a compare folder and a sweep.
 add_test(NAME plot_scripts.tiny_inputs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_scripts_test.py
