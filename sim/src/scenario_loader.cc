@@ -4,10 +4,12 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
 #include "pantilt/models/data_paths.h"
+#include "pantilt/robot/checked_reader.h"
 #include "pantilt/robot/robot_loader.h"
 
 namespace pantilt::sim {
@@ -28,6 +30,29 @@ void RequireAboveCamera(const ConfigSection& s, const std::string& key, double h
     models::HeightConstraint::FromBody(models::PersonBody{height_m}, mount_height_m);
   } catch (const std::invalid_argument& e) {
     s.Fail(key, e.what());
+  }
+}
+
+// A run keeps one trace row per control step in memory and computes every physics step: a
+// scenario that would need more is refused before it starts (it would end in std::bad_alloc,
+// or run for days), naming the key and the size.
+void RequireRunFits(const ConfigSection& root, const ConfigSection& rates, const Scenario& s) {
+  const double control_steps = s.duration_s * s.control_hz;
+  const double physics_steps = s.duration_s * s.physics_hz;
+  auto size = [](double x) {
+    std::ostringstream text;
+    text << std::setprecision(3) << x;
+    return text.str();
+  };
+  if (control_steps > kMaxControlSteps) {
+    root.Fail("duration_s", "a run of " + size(s.duration_s) + " s at " + size(s.control_hz) +
+                                " Hz would make " + size(control_steps) +
+                                " control steps; at most " + size(kMaxControlSteps));
+  }
+  if (physics_steps > kMaxPhysicsSteps) {
+    rates.Fail("physics_hz", size(s.physics_hz) + " Hz for " + size(s.duration_s) +
+                                 " s would make " + size(physics_steps) +
+                                 " physics steps; at most " + size(kMaxPhysicsSteps));
   }
 }
 
@@ -124,17 +149,23 @@ void ReadWorld(ConfigSection s, Scenario* scenario) {
 
 SensorOptions ReadSensor(ConfigSection s) {
   SensorOptions o;
-  const std::string model = s.Choice("model", "ideal", {"ideal", "noisy", "vision"});
-  o.model = model == "ideal"   ? SensorModel::kIdeal
-            : model == "noisy" ? SensorModel::kNoisy
-                               : SensorModel::kVision;
-  o.noise_px = s.Number("noise_px", o.noise_px);
-  o.latency_s = s.Number("latency_s", o.latency_s);
-  o.dropout_prob = s.Number("dropout_prob", o.dropout_prob);
-  o.occlusions_s = s.Intervals("occlusions_s");
+  robot::CheckedReader<SensorOptions> r(
+      &o, [](const SensorOptions& x, std::string* why) { return x.IsValid(why); });
+#define PANTILT_SENSOR(member) [](SensorOptions& x) -> auto& { return x.member; }
+  r.Custom(s, "model", PANTILT_SENSOR(model), [&] {
+    const std::string model = s.Choice("model", "ideal", {"ideal", "noisy", "vision"});
+    return model == "ideal"   ? SensorModel::kIdeal
+           : model == "noisy" ? SensorModel::kNoisy
+                              : SensorModel::kVision;
+  });
+  r.Number(s, "noise_px", PANTILT_SENSOR(noise_px));
+  r.Number(s, "latency_s", PANTILT_SENSOR(latency_s));
+  r.Number(s, "rate_hz", PANTILT_SENSOR(rate_hz));
+  r.Number(s, "dropout_prob", PANTILT_SENSOR(dropout_prob));
+  r.Custom(s, "occlusions_s", PANTILT_SENSOR(occlusions_s), [&] { return s.Intervals("occlusions_s"); });
+#undef PANTILT_SENSOR
   s.RejectUnknownKeys();
-  std::string why;
-  if (!o.IsValid(&why)) s.Fail("model", why);
+  r.Check(s, "model");
   return o;
 }
 
@@ -146,6 +177,9 @@ std::string ScenarioDirectory() {
 
 std::string ResolveScenarioPath(const std::string& name_or_path) {
   if (fs::is_regular_file(name_or_path)) return name_or_path;
+  if (fs::is_directory(name_or_path)) {
+    throw ConfigError("scenario '" + name_or_path + "' is a folder; give a YAML file or a shipped name");
+  }
   const fs::path shipped = fs::path(ScenarioDirectory()) / (name_or_path + ".yaml");
   if (fs::is_regular_file(shipped)) return shipped.string();
   std::string known;
@@ -209,6 +243,7 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   if (ratio < 1.0 || std::abs(ratio - std::round(ratio)) > 1e-9) {
     rates.Fail("physics_hz", "must be a whole multiple of control_hz");
   }
+  RequireRunFits(root, rates, s);
   ConfigSection person = root.Section("person");
   s.person = ReadPerson(person);
   RequireAboveCamera(person, "height_m", s.person.body.height_m, s.rig.mount_height_m);
@@ -217,7 +252,7 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   s.sensor = ReadSensor(root.Section("sensor"));
   // The tracker's latency is a property of the deployed pipeline, known as its noise is: the
   // height estimator dates each box back by it.
-  if (s.sensor.model == SensorModel::kNoisy && s.sensor.latency_s < 0.5) {
+  if (s.sensor.model != SensorModel::kIdeal && s.sensor.latency_s < 0.5) {
     s.controller.height.box_latency_s = s.sensor.latency_s;
   }
   ConfigSection metrics = root.Section("metrics");

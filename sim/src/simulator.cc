@@ -44,11 +44,37 @@ Simulator::Simulator(const Scenario& scenario, std::uint64_t seed,
 
 Simulator::~Simulator() = default;
 
+const WorldState& Simulator::WorldAt(double t_s) const {
+  for (auto it = past_.rbegin(); it != past_.rend(); ++it) {
+    if (it->t_s <= t_s + 1e-9) return *it;
+  }
+  return past_.empty() ? state_ : past_.front();
+}
+
+Measurement Simulator::Perceive() {
+  const SensorOptions& o = scenario_.sensor;
+  const double t = state_.t_s;
+  // Deliveries are due at k / rate_hz (counted, so the schedule never drifts).
+  const bool due = !(o.rate_hz > 0.0) || deliveries_ == 0 ||
+                   t >= static_cast<double>(deliveries_) / o.rate_hz - 1e-9;
+  if (!due) return latest_;
+  ++deliveries_;
+  if (o.rate_hz > 0.0) {
+    // A rate at or above the control rate delivers every step, not a backlog.
+    deliveries_ = std::max(deliveries_, static_cast<std::int64_t>(std::floor(t * o.rate_hz + 1e-9)) + 1);
+  }
+  const double latency_s = scenario_.sensor.model == SensorModel::kIdeal ? 0.0 : o.latency_s;
+  latest_capture_t_s_ = t - latency_s;
+  latest_ = vision_ ? vision_->Measure(WorldAt(latest_capture_t_s_), frame_index_++)
+                    : sensor_.Measure(t);
+  return latest_;
+}
+
 control::Observation Simulator::Observe() {
-  const Measurement m =
-      vision_ ? vision_->Measure(state_, frame_index_++) : sensor_.Measure(state_.t_s);
+  const Measurement m = Perceive();
   control::Observation obs;
   obs.t_s = state_.t_s;
+  obs.age_s = m.valid ? std::max(0.0, state_.t_s - latest_capture_t_s_) : 0.0;
   obs.valid = m.valid;
   obs.score = m.score;
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -72,6 +98,7 @@ control::Observation Simulator::Observe() {
 void Simulator::Apply(const control::Command& c) { actuation_->Command(state_.t_s, c); }
 
 void Simulator::StepControlPeriod() {
+  hit_hard_stop_ = false;
   for (int i = 0; i < steps_per_control_; ++i) StepPhysics();
 }
 
@@ -87,6 +114,7 @@ void Simulator::StepPhysics() {
   state_.rig.theta_rad = theta_before + m.omega_r_radps * dt;
   state_.rig.alpha_rad = m.alpha_rad;
   state_.rig.beta_rad = m.beta_rad;
+  hit_hard_stop_ = hit_hard_stop_ || m.at_hard_stop;
   for (auto& p : people_) p.Advance(t, dt);
   ++physics_step_;
   // Time from the step count, not by accumulation, so it never drifts.
@@ -120,6 +148,12 @@ void Simulator::UpdateTruth() {
   TrueFeatures seen = f;
   seen.visible = f.in_image && !hidden;
   sensor_.Record(seen);
+  if (vision_ && scenario_.sensor.latency_s > 0.0) {
+    past_.push_back(state_);
+    while (past_.size() > 2 && past_[1].t_s < state_.t_s - scenario_.sensor.latency_s - 0.01) {
+      past_.pop_front();
+    }
+  }
 }
 
 }  // namespace pantilt::sim

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <vector>
 
 #include <Eigen/Core>
@@ -40,6 +41,8 @@ class Simulator final {
   void Apply(const control::Command& command);
   // Runs the physics substeps of one control period.
   void StepControlPeriod();
+  // A joint was on its hard stop at the end of a physics substep of the last control period.
+  bool hit_hard_stop() const { return hit_hard_stop_; }
 
   const WorldState& state() const { return state_; }
   double control_period_s() const { return steps_per_control_ * physics_dt_s_; }
@@ -48,6 +51,10 @@ class Simulator final {
  private:
   void StepPhysics();
   void UpdateTruth();
+  // The perception pipeline: a new box when one is due (sensor.rate_hz), describing the world
+  // sensor.latency_s ago; else the latest again.
+  Measurement Perceive();
+  const WorldState& WorldAt(double t_s) const;
 
   Scenario scenario_;
   double physics_dt_s_;
@@ -60,6 +67,11 @@ class Simulator final {
   std::unique_ptr<VisionSensor> vision_;  // sensor.model == vision
   std::uint64_t frame_index_ = 0;
   WorldState state_;
+  std::deque<WorldState> past_;  // the rendered camera's latency: recent world states
+  std::int64_t deliveries_ = 0;  // boxes delivered so far (sensor.rate_hz)
+  Measurement latest_;
+  double latest_capture_t_s_ = 0.0;
+  bool hit_hard_stop_ = false;
 };
 
 }  // namespace pantilt::sim
