@@ -21,13 +21,21 @@ double RateAndAccelLimit(double wanted, double previous, const AxisLimits& axis,
   return std::clamp(stepped, -axis.max_rate, axis.max_rate);
 }
 
+// The rates a joint at `position` may take: up towards max_pos, down towards min_pos.
+struct JointRange {
+  double up, down;
+};
+
+JointRange AllowedRates(double position, double min_pos, double max_pos, const AxisLimits& axis,
+                        double period_s) {
+  return {MaxRateTowardsLimit(max_pos - position, axis.max_rate, axis.max_accel, period_s),
+          MaxRateTowardsLimit(position - min_pos, axis.max_rate, axis.max_accel, period_s)};
+}
+
 double LimitJoint(double rate, double position, double min_pos, double max_pos,
                   const AxisLimits& axis, double period_s) {
-  const double up = MaxRateTowardsLimit(max_pos - position, axis.max_rate, axis.max_accel,
-                                        period_s);
-  const double down = MaxRateTowardsLimit(position - min_pos, axis.max_rate, axis.max_accel,
-                                          period_s);
-  return std::clamp(rate, -down, up);
+  const JointRange r = AllowedRates(position, min_pos, max_pos, axis, period_s);
+  return std::clamp(rate, -r.down, r.up);
 }
 
 bool SameCommand(const Command& a, const Command& b) {
@@ -51,6 +59,10 @@ bool CommandLimits::IsValid(std::string* error) const {
   if (!(control_period_s > 0.0)) return fail("control period must be positive");
   if (!(lost_sweep_rate_radps >= 0.0)) return fail("lost-target sweep rate must be >= 0");
   if (!(image_margin_px >= 0.0)) return fail("image margin must be >= 0");
+  if (!(pan_rate_quantum_radps >= 0.0) || !(tilt_rate_quantum_radps >= 0.0) ||
+      !std::isfinite(pan_rate_quantum_radps) || !std::isfinite(tilt_rate_quantum_radps)) {
+    return fail("pan and tilt rate quanta must be finite and >= 0");
+  }
   return true;
 }
 
@@ -75,9 +87,33 @@ double MaxRateTowardsLimit(double distance, double max_rate, double max_accel, d
   return std::min({max_rate, braking, distance / period_s});
 }
 
+double RateQuantizer::Quantize(double rate, double max_up, double max_down) {
+  if (!(quantum_ > 0.0)) return rate;
+  if (rate == 0.0 || !std::isfinite(rate)) {
+    residual_ = 0.0;
+    return 0.0;
+  }
+  // What is owed in one direction is not paid in the other.
+  if ((rate > 0.0) != (last_rate_ > 0.0)) residual_ = 0.0;
+  last_rate_ = rate;
+  const double wanted = rate / quantum_ + residual_;
+  double quanta = std::round(wanted);
+  // Never against the request, and never past what the joint may do (floor: whole quanta only).
+  quanta = rate > 0.0 ? std::max(quanta, 0.0) : std::min(quanta, 0.0);
+  quanta = std::clamp(quanta, -std::floor(max_down / quantum_), std::floor(max_up / quantum_));
+  // Rounding to nearest leaves at most half a quantum; more means the range cut the output,
+  // and what it cut is not owed later (no wind-up against a limit).
+  residual_ = std::clamp(wanted - quanta, -0.5, 0.5);
+  return quanta * quantum_;
+}
+
 SafeController::SafeController(std::unique_ptr<Controller> inner, const CommandLimits& limits,
                                const models::PinholeCamera& camera)
-    : inner_(std::move(inner)), limits_(limits), camera_(camera) {
+    : inner_(std::move(inner)),
+      limits_(limits),
+      camera_(camera),
+      pan_quantizer_(limits.pan_rate_quantum_radps),
+      tilt_quantizer_(limits.tilt_rate_quantum_radps) {
   if (!inner_) throw std::invalid_argument("limit layer: no inner controller");
   std::string error;
   if (!limits_.IsValid(&error)) throw std::invalid_argument("limit layer: " + error);
@@ -102,11 +138,14 @@ Command SafeController::Compute(const Observation& obs) {
                        FiniteOrZero(wanted.omega_beta_radps)};
   if (!SameCommand(finite, wanted)) diagnostics_.fallback = true;
 
-  Command out = LimitPositions(LimitRatesAndAccelerations(finite), obs);
-  diagnostics_.limited = !SameCommand(out, finite);
-  last_ = out;
-  inner_->NotifyApplied(out);
-  return out;
+  const Command limited = LimitPositions(LimitRatesAndAccelerations(finite), obs);
+  diagnostics_.limited = !SameCommand(limited, finite);
+  // The acceleration limits and the inner controller follow the unquantized command: the
+  // quanta are the drivers' business, and feeding the dither back would let one quantum's
+  // difference rescale every axis (uniform saturation) and the MPC's first increment.
+  last_ = limited;
+  inner_->NotifyApplied(limited);
+  return Quantize(limited, obs);
 }
 
 Command SafeController::LostTargetCommand() const {
@@ -167,7 +206,26 @@ Command SafeController::LimitPositions(const Command& cmd, const Observation& ob
   return out;
 }
 
+Command SafeController::Quantize(const Command& cmd, const Observation& obs) {
+  Command out = cmd;
+  const double dt = limits_.control_period_s;
+  // An unreadable encoder left the rate at 0, which quantizes to 0 whatever the range says.
+  const auto range = [&](double position, double min_pos, double max_pos, const AxisLimits& a) {
+    return std::isfinite(position) ? AllowedRates(position, min_pos, max_pos, a, dt)
+                                   : JointRange{0.0, 0.0};
+  };
+  const JointRange pan = range(obs.alpha_rad, limits_.pan_min_rad, limits_.pan_max_rad,
+                               limits_.pan);
+  const JointRange tilt = range(obs.beta_rad, limits_.tilt_min_rad, limits_.tilt_max_rad,
+                                limits_.tilt);
+  out.omega_alpha_radps = pan_quantizer_.Quantize(cmd.omega_alpha_radps, pan.up, pan.down);
+  out.omega_beta_radps = tilt_quantizer_.Quantize(cmd.omega_beta_radps, tilt.up, tilt.down);
+  return out;
+}
+
 void SafeController::Reset() {
+  pan_quantizer_.Reset();
+  tilt_quantizer_.Reset();
   inner_->Reset();
   last_ = Command{};
   last_seen_e_u_px_ = 0.0;

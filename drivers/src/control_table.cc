@@ -269,7 +269,11 @@ double TickDeltaToRad(int64_t delta_ticks) {
 double VelocityUnitsToRadps(int32_t units) { return units * kRadpsPerVelocityUnit; }
 
 int32_t RadpsToVelocityUnits(double radps) {
-  return static_cast<int32_t>(std::trunc(radps / kRadpsPerVelocityUnit));
+  // A whole number of units (the limit layer's output) stays it: k * unit / unit falls just
+  // below k for some k (57 units, 1.37 rad/s), which trunc alone would cut by one.
+  constexpr double kWholeUnitTol = 1e-9;
+  const double units = radps / kRadpsPerVelocityUnit;
+  return static_cast<int32_t>(std::trunc(units + std::copysign(kWholeUnitTol, units)));
 }
 
 int32_t RadpsToVelocityUnitsNearest(double radps) {

@@ -33,7 +33,12 @@ MotorModel::MotorModel(const Options& options, double initial_position)
 void MotorModel::Command(double t_s, double rate) {
   if (!std::isfinite(rate)) rate = 0.0;
   if (options_.command_resolution > 0.0) {
-    rate = std::trunc(rate / options_.command_resolution) * options_.command_resolution;
+    // A command that is a whole number of quanta (what the limit layer sends) stays that number:
+    // k * q / q falls just below k for some k (57 of the 0.229 rpm unit), which trunc would cut.
+    constexpr double kWholeQuantumTol = 1e-9;
+    const double quanta = rate / options_.command_resolution;
+    rate = std::trunc(quanta + std::copysign(kWholeQuantumTol, quanta)) *
+           options_.command_resolution;
   }
   pending_.push_back({t_s + options_.latency_s, rate});
 }

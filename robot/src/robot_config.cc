@@ -217,6 +217,9 @@ control::CommandLimits CommandLimitsFor(const RobotConfig& r) {
   l.tilt_min_rad = r.rig.tilt.min_position;
   l.tilt_max_rad = r.rig.tilt.max_position;
   l.control_period_s = r.control_period_s();
+  // The limit layer hands the drivers whole rate quanta and carries the rest (sigma-delta).
+  l.pan_rate_quantum_radps = r.rig.pan.command_resolution;
+  l.tilt_rate_quantum_radps = r.rig.tilt.command_resolution;
   return l;
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -192,6 +193,70 @@ TEST(CommandLimiter, RejectsInvalidLimits) {
   bad = CommandLimits{};
   bad.tilt.max_accel = kNaN;
   EXPECT_THROW(Make(bad), std::invalid_argument);
+  bad = CommandLimits{};
+  bad.pan_rate_quantum_radps = -0.01;
+  EXPECT_THROW(Make(bad), std::invalid_argument);
+}
+
+constexpr double kQuantum = 0.023980823922402087;  // 0.229 rpm
+
+bool WholeQuanta(double rate) {
+  const double q = rate / kQuantum;
+  return std::abs(q - std::round(q)) < 1e-9;
+}
+
+// Rates below one quantum reach the motor as a mean: with rounding towards zero alone,
+// 0.3 quantum was 0 for ever.
+TEST(RateQuantizer, MeanRateMatchesTheRequestWithWholeQuantaOut) {
+  for (const double request : {0.3 * kQuantum, -0.3 * kQuantum, 0.023, 1.7 * kQuantum, 0.5}) {
+    RateQuantizer q(kQuantum);
+    double sum = 0.0;
+    constexpr int kSteps = 400;
+    for (int i = 0; i < kSteps; ++i) {
+      const double out = q.Quantize(request, 2.0, 2.0);
+      ASSERT_TRUE(WholeQuanta(out)) << out;
+      EXPECT_GE(out * request, 0.0) << "never against the request";
+      sum += out;
+    }
+    EXPECT_NEAR(sum / kSteps, request, kQuantum / kSteps + 1e-12) << request;
+    EXPECT_LE(std::abs(q.residual()), 0.5 + 1e-12);
+  }
+}
+
+TEST(RateQuantizer, StopIsExactAndTheAllowedRangeHolds) {
+  RateQuantizer q(kQuantum);
+  for (int i = 0; i < 7; ++i) q.Quantize(0.4 * kQuantum, 2.0, 2.0);
+  EXPECT_EQ(q.Quantize(0.0, 2.0, 2.0), 0.0);
+  EXPECT_EQ(q.residual(), 0.0);
+  // A joint allowed less than one quantum towards its limit gets none; away, it may move.
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(q.Quantize(0.6 * kQuantum, 0.9 * kQuantum, 2.0), 0.0);
+  EXPECT_LE(q.Quantize(1.9, 1.9, 2.0), 1.9);
+  EXPECT_NEAR(q.Quantize(-0.6 * kQuantum, 0.0, 2.0) + q.Quantize(-0.6 * kQuantum, 0.0, 2.0),
+              -kQuantum, 1e-12);
+  RateQuantizer exact(0.0);
+  EXPECT_EQ(exact.Quantize(0.0123, 2.0, 2.0), 0.0123);
+}
+
+TEST(CommandLimiter, QuantizedPanAndTiltKeepTheMeanAndRestartOnReset) {
+  CommandLimits limits;
+  limits.pan_rate_quantum_radps = limits.tilt_rate_quantum_radps = kQuantum;
+  Rig rig = Make(limits);
+  rig.inner->next = {0, 0, 0.01, -0.005};
+  std::vector<double> first;
+  double pan = 0.0, tilt = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    const Command c = rig.safe->Compute(GoodObservation());
+    ASSERT_TRUE(WholeQuanta(c.omega_alpha_radps) && WholeQuanta(c.omega_beta_radps));
+    pan += c.omega_alpha_radps;
+    tilt += c.omega_beta_radps;
+    first.push_back(c.omega_alpha_radps);
+  }
+  EXPECT_NEAR(pan / 200, 0.01, kQuantum / 200 + 1e-12);
+  EXPECT_NEAR(tilt / 200, -0.005, kQuantum / 200 + 1e-12);
+  rig.safe->Reset();
+  for (int i = 0; i < 200; ++i) {
+    EXPECT_EQ(rig.safe->Compute(GoodObservation()).omega_alpha_radps, first[i]) << i;
+  }
 }
 
 }  // namespace

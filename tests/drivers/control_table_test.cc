@@ -45,6 +45,11 @@ TEST(XSeriesUnits, VelocityUnitIs0229Rpm) {
     EXPECT_LE(std::fabs(VelocityUnitsToRadps(RadpsToVelocityUnits(radps))), std::fabs(radps));
     EXPECT_NEAR(VelocityUnitsToRadps(RadpsToVelocityUnits(radps)), radps, VelocityUnitsToRadps(1));
   }
+  // A whole number of units (what the limit layer sends) converts back to itself, including
+  // the counts whose k * unit / unit falls just below k in floating point (57, 59, 61, ...).
+  for (int32_t units = -1023; units <= 1023; ++units) {
+    ASSERT_EQ(RadpsToVelocityUnits(VelocityUnitsToRadps(units)), units);
+  }
 }
 
 TEST(XSeriesUnits, PositionIs4096TicksPerRevAroundCentre) {

@@ -133,5 +133,20 @@ TEST(MotorModel, QuantizesCommandsTowardsZero) {
   EXPECT_NEAR(m.rate(), -0.3, 1e-12);
 }
 
+// Whole quanta stay whole: for the 0.229 rpm unit, k * q / q is just below k for k = 57, 59, ...
+TEST(MotorModel, AWholeNumberOfQuantaIsNotCutByOne) {
+  MotorModel::Options o;
+  o.max_rate = 100.0;
+  o.max_accel = 1e9;
+  o.time_constant_s = 0.0;
+  o.command_resolution = 0.229 * 2.0 * M_PI / 60.0;
+  for (int k = -100; k <= 100; ++k) {
+    MotorModel m(o);
+    m.Command(0.0, k * o.command_resolution);
+    m.Step(0.0, 0.01);
+    ASSERT_NEAR(m.rate(), k * o.command_resolution, 1e-12) << k;
+  }
+}
+
 }  // namespace
 }  // namespace pantilt::models

@@ -53,11 +53,14 @@ TEST(HardwareInTheLoop, StaticPersonTraceMatchesThePureSimulationWithinOneEncode
 
 // On the circle the base turns and drives at once; its two emulated wheels and the simulator's
 // speed and yaw drives then differ slightly (wheel-rate quantization), which the pan corrects.
+// The limit layer's sigma-delta turns those small differences into a one-quantum difference in
+// a period now and then (3.5 ticks, 0.011 m, 1.52 px at most, against 3 ticks, 0.01 m and
+// 1.5 px when both sides rounded towards zero).
 TEST(HardwareInTheLoop, PaperCircleTraceMatchesThePureSimulationWithinAFewTicks) {
   const MaxDiff d = Compare("paper-circle", 12.0);
-  EXPECT_LE(d.joint_rad, 3.0 * kTick_rad);
-  EXPECT_LE(d.pose_m, 0.01);
-  EXPECT_LE(d.image_px, 1.5);
+  EXPECT_LE(d.joint_rad, 4.0 * kTick_rad);
+  EXPECT_LE(d.pose_m, 0.012);
+  EXPECT_LE(d.image_px, 1.7);
 }
 
 // The reference law runs the pan into its 1.5 rad limit here. An emulated servo in velocity

@@ -39,6 +39,12 @@ struct CommandLimits {
   LostTargetPolicy lost_policy = LostTargetPolicy::kSweep;
   double lost_sweep_rate_radps = 0.3;   // pan rate towards where the person was last seen
   double image_margin_px = 0.0;         // a box point closer than this to a border counts as out
+  // The smallest pan and tilt rate step the motors take (a Dynamixel's 0.229 rpm); 0: exact.
+  // The output is a whole number of quanta, with the rounding residual carried to the next
+  // period (first-order sigma-delta), so that the mean rate is the one asked for: rounding
+  // towards zero alone lost every rate below one quantum.
+  double pan_rate_quantum_radps = 0.0;
+  double tilt_rate_quantum_radps = 0.0;
 
   bool IsValid(std::string* error) const;
 };
@@ -51,6 +57,24 @@ ObservationFault CheckObservation(const Observation& obs, const models::PinholeC
 // The largest rate a joint at `position` may move towards a limit that is `distance` away, so
 // that it can still stop there with `accel` and never crosses within one period.
 double MaxRateTowardsLimit(double distance, double max_rate, double max_accel, double period_s);
+
+// First-order sigma-delta for one joint's rate: whole quanta out, the rounding residual (in
+// quanta) carried into the next call. Never the opposite sign of the request, never above
+// `max_up` or below `-max_down` (the joint's allowed rates), and an exact 0 for a request of 0
+// (a stop is a stop; the residual is dropped, as on a change of direction or when the range
+// cut the output). Deterministic: the state is the residual and the last request's sign.
+class RateQuantizer {
+ public:
+  explicit RateQuantizer(double quantum = 0.0) : quantum_(quantum) {}
+  double Quantize(double rate, double max_up, double max_down);
+  void Reset() { residual_ = last_rate_ = 0.0; }
+  double residual() const { return residual_; }
+
+ private:
+  double quantum_;
+  double residual_ = 0.0;  // quanta
+  double last_rate_ = 0.0;
+};
 
 // Decorates any controller with the limit layer.
 class SafeController final : public Controller {
@@ -74,6 +98,7 @@ class SafeController final : public Controller {
   Command LostTargetCommand() const;
   Command LimitRatesAndAccelerations(const Command& cmd) const;
   Command LimitPositions(const Command& cmd, const Observation& obs) const;
+  Command Quantize(const Command& cmd, const Observation& obs);
 
   std::unique_ptr<Controller> inner_;
   CommandLimits limits_;
@@ -81,6 +106,7 @@ class SafeController final : public Controller {
   Command last_;
   double last_seen_e_u_px_ = 0.0;
   Diagnostics diagnostics_;
+  RateQuantizer pan_quantizer_, tilt_quantizer_;
 };
 
 }  // namespace pantilt::control
