@@ -23,13 +23,16 @@ using robot::WriteTraceCsv;
 
 struct Metrics {
   double settle_s = 0.0;
-  // From the exact projections at visible steps after settle_s: what the robot achieved, not
+  int steps = 0;
+  // From the exact projections at in-image steps after settle_s (hidden or not: the error is
+  // defined while the person is in the image): what the robot achieved, not
   // what a noisy sensor claimed. NaN (null in summary.json) when no such step exists: a run
   // shorter than settle_s, or one that never saw the person, has no tracking error to report.
   double rms_e_u_px = std::numeric_limits<double>::quiet_NaN();
   double rms_e_v_px = std::numeric_limits<double>::quiet_NaN();
   double rms_e_h_px = std::numeric_limits<double>::quiet_NaN();  // h - H
-  double visible_fraction = std::numeric_limits<double>::quiet_NaN();  // whole run; NaN: no step
+  // Steps with `visible` (in the image and not hidden), whole run; NaN: no step.
+  double visible_fraction = std::numeric_limits<double>::quiet_NaN();
   double max_abs_alpha_rad = 0.0;
   // Steps whose command breaks a hard limit: a rate beyond its limit, a non-finite value, or a
   // joint-limit violation.
@@ -44,6 +47,12 @@ struct Metrics {
   int hard_stop_steps = 0;
   int fallback_steps = 0;
   int lost_steps = 0;
+  // The lost-person time split three ways, and the re-acquisition times (lost_accounting.h).
+  int no_box_in_view_steps = 0;
+  int out_of_image_steps = 0;
+  int out_of_reach_steps = 0;
+  std::vector<double> reacquire_s;
+  int reacquire_missed = 0;
   double control_effort = 0.0;    // mean of V^2 + omega_r^2 + omega_alpha^2 + omega_beta^2
   // Height estimation (NaN when off). Applied: the height behind the controller's lambdas; raw:
   // the estimator's latest solve. within_5pct: from when on the applied height stays within 5 %
@@ -74,6 +83,8 @@ struct RunOptions {
   // Wall-clock timing of each controller call. Off by default: timings differ run to run, and
   // the outputs of an untimed run are byte-identical for the same arguments.
   bool measure_time = false;
+  // Called after each control step with the simulated time, for a progress display.
+  std::function<void(double t_s)> on_step;
 };
 
 RunResult RunClosedLoop(const Scenario& scenario, control::Controller& controller,
