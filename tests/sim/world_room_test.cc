@@ -103,11 +103,14 @@ TEST(WorldRoom, VisibleIsZeroBehindAnOccluderAndInAnOcclusionWindow) {
   EXPECT_NEAR(windows.metrics.visible_fraction, 1.0 - 41.0 / windows.rows.size(), 1e-12);
 }
 
-// No shipped scenario walks anyone (or drives the robot) through a wall: with its default seed
-// and the reference law, everyone stays half a metre inside the room for the whole run.
+// No shipped scenario walks anyone (or drives the robot) through a wall: with its default seed,
+// its own sensor (the ideal one for a rendered scenario) and the reference law, everyone stays
+// half a metre inside the room for the whole run.
 TEST(WorldRoom, EveryShippedWalkFitsItsRoom) {
   for (const std::string& name : ListScenarios()) {
-    const Scenario s = LoadScenario(name, {"sensor.model=ideal"});
+    Scenario s = LoadScenario(name, {});
+    // The rendered camera's walk is the same; the ideal sensor keeps the test fast.
+    if (s.sensor.model == SensorModel::kVision) s = LoadScenario(name, {"sensor.model=ideal"});
     auto c = MakeController("servo", s);
     const RunResult r = RunClosedLoop(s, *c, RunOptions{});
     for (const TraceRow& row : r.rows) {
