@@ -15,6 +15,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -218,6 +219,7 @@ class Pipeline {
   }
 
   double now_s() const { return clock_.Now_s(); }
+  bool final_stop_sent() const { return final_stop_sent_; }
   const std::vector<robot::TraceRow>& rows() const { return rows_; }
   nlohmann::ordered_json Summary() const;
   void WriteFramesCsv(const fs::path& path) const;
@@ -310,15 +312,24 @@ class Pipeline {
     while (auto next = commands_.WaitNewer(seen)) {
       skipped_commands_ += next->second - seen - 1;
       seen = next->second;
+      // Encoders first: the drivers refuse a command on stale joint state, and control gets
+      // readings taken just before the command it will see applied.
       const double start = clock_.Now_s();
-      (void)motors_->Command(start, next->first.command);  // a refused command stops the motors
+      readings_.Put(motors_->Read(start));
+      (void)motors_->Command(clock_.Now_s(), next->first.command);  // refused: motors stopped
       const double written = clock_.Now_s();
-      readings_.Put(motors_->Read(written));
-      bus_.timing.Add(start, clock_.Now_s() - start);
+      bus_.timing.Add(start, written - start);
       const auto& frame = next->first.frame;
       if (frame && frame != last_frame) first_command_t_s_.emplace_back(*frame, written);
       last_frame = frame;
     }
+    // Clean stop, at once (not after perception has finished its frame): fresh readings, so that
+    // the drivers' stale-state check passes, then zero velocity (the limit layer ramps nothing
+    // here: a stop is what the motors must do now).
+    const double t = clock_.Now_s();
+    (void)motors_->Read(t);
+    (void)motors_->Command(t, control::Command{});
+    final_stop_sent_ = !motors_->failures().last_command_failed;
     bus_.cpu_s = ThreadCpu_s() - cpu0;
   }
 
@@ -346,6 +357,7 @@ class Pipeline {
   std::vector<robot::TraceRow> rows_;                             // control thread
   std::vector<std::pair<std::uint64_t, double>> first_command_t_s_;  // bus thread
   std::uint64_t skipped_commands_ = 0;                            // bus thread
+  bool final_stop_sent_ = false;                                  // bus thread
 };
 
 // Capture to the first command computed from that frame's box reaching the bus, per frame.
@@ -405,10 +417,28 @@ nlohmann::ordered_json Pipeline::Summary() const {
   return j;
 }
 
+// A frame of another shape than the robot file's camera would be stretched to it: the pixels
+// the controller reads would not be the camera's. Another size of the same shape is scaled.
+void CheckInputSize(cv::VideoCapture& camera, const robot::RobotConfig& config) {
+  const int w = static_cast<int>(camera.get(cv::CAP_PROP_FRAME_WIDTH));
+  const int h = static_cast<int>(camera.get(cv::CAP_PROP_FRAME_HEIGHT));
+  const int cw = config.camera.width_px, ch = config.camera.height_px;
+  if (w <= 0 || h <= 0 || (w == cw && h == ch)) return;
+  const std::string sizes = std::to_string(w) + "x" + std::to_string(h) + " input, " +
+                            std::to_string(cw) + "x" + std::to_string(ch) + " camera.width_px x height_px";
+  if (std::abs(static_cast<double>(w) * ch - static_cast<double>(h) * cw) > 0.01 * w * ch) {
+    throw std::runtime_error("--input: " + sizes + ": another aspect ratio; give a robot file "
+                             "(--robot/--set camera.*) for this camera");
+  }
+  spdlog::warn("--input: {}: every frame is scaled to the camera's size", sizes);
+}
+
 int Run(const Args& args) {
   const robot::RobotConfig config = robot::LoadRobotConfig(args.robot, args.overrides);
   auto controller = robot::MakeController(args.controller, config);
+  if (!args.video.empty()) apps::RequireWritableFile(args.video, "--video");
   cv::VideoCapture camera = OpenCamera(args.input);
+  CheckInputSize(camera, config);
   const bool device = args.input.find_first_not_of("0123456789") == std::string::npos;
   perception::TrackPipeline tracker(cv::Size(config.camera.width_px, config.camera.height_px),
                                     perception::ParseTrackerConfig(args.tracker).tracker);
@@ -438,6 +468,7 @@ int Run(const Args& args) {
     video.emplace(args.video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
                   fps > 0.0 ? fps : config.control_hz,
                   cv::Size(config.camera.width_px, config.camera.height_px));
+    if (!video->isOpened()) throw std::runtime_error("--video " + args.video + ": cannot write");
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -446,12 +477,13 @@ int Run(const Args& args) {
   Pipeline pipeline(config, controller.get(), &camera, !device, &tracker, &motors, &video,
                     args.duration_s, args.out_dir);
   pipeline.Run();
-  // Clean stop: zero velocity through the drivers (the limit layer ramps nothing here: a stop
-  // is what the motors must do now), then the torque policy. Every stage thread has ended.
+  // The bus thread has sent the final stop; every stage thread has ended. The torque policy.
   const double t_end = pipeline.now_s();
-  (void)motors.Command(t_end, control::Command{});
-  const bool final_stop_sent = !motors.failures().last_command_failed;
-  if (args.torque_off_on_exit) (void)motors.Release(t_end);
+  const bool final_stop_sent = pipeline.final_stop_sent();
+  if (args.torque_off_on_exit) {
+    (void)motors.Read(t_end);  // fresh state for the drivers' stale check
+    (void)motors.Release(t_end);
+  }
   const robot::ActuationFailures& failures = motors.failures();
   if (!final_stop_sent) {
     spdlog::error("the final stop did not reach the bus ({}); the servos stop by their Bus "
@@ -500,19 +532,22 @@ int main(int argc, char** argv) {
   Args args;
   CLI::App app{"Follow a person with the robot: camera, detector, FlowTrack++, controller, "
                "Dynamixel drivers."};
+  apps::StandardFlags(app);
   app.add_option("--input", args.input, "camera device number (V4L2) or a video file")->required();
   app.add_option("--robot", args.robot,
                  "robot file (NAME in robot/robots, or a path): camera, joints, base, bus, "
-                 "controller settings")
-      ->capture_default_str();
+                 "controller settings");
   app.add_option("--controller", args.controller, "servo, mpc, mpc-ipopt or mpc-ceres")
-      ->capture_default_str();
-  app.add_option("--set", args.overrides, "override any robot key, e.g. rates.control_hz=30");
-  app.add_option("--port", args.port, "serial port of the Dynamixel bus (default: bus.port)");
-  app.add_option("--baud", args.baud_bps, "baud rate (default: bus.baud_bps)");
+      ->check(CLI::IsMember(robot::ControllerNames()));
+  app.add_option("--set", args.overrides, "override any robot key, e.g. rates.control_hz=30")
+      ->default_str("");
+  auto* port = app.add_option("--port", args.port, "serial port of the Dynamixel bus (default: bus.port)");
+  app.add_option("--baud", args.baud_bps, "baud rate (default: bus.baud_bps)")->default_str("");
   app.add_flag("--dry-run", args.dry_run,
-               "drive an emulated bus (dxl_bus_emulator on a pty) instead of --port");
-  app.add_option("--duration", args.duration_s, "stop after this many seconds (0: until SIGINT)");
+               "drive an emulated bus (dxl_bus_emulator on a pty) instead of --port")
+      ->excludes(port);
+  app.add_option("--duration", args.duration_s, "stop after this many seconds (0: until SIGINT)")
+      ->check(apps::SecondsOrZero());
   app.add_option("--video", args.video, "write the camera view with box and tracker state (AVI)");
   app.add_option("--tracker", args.tracker,
                  "FlowTrack++ configuration, as follow_track's --config (perception/README.md)")
