@@ -412,11 +412,11 @@ int main(int argc, char** argv) {
   drv::DxlBus::Options bus_options;
   app.add_option("--timeout-margin", bus_options.timeout_margin_s,
                  "seconds added to the wire time of each transaction")
-      ->check(CLI::PositiveNumber)
+      ->check(pantilt::apps::PositiveSeconds())
       ->capture_default_str();
   app.add_flag("--rad", units.radians, "angles in radians (rates in rad/s) instead of degrees");
 
-  const auto id_range = CLI::Range(0, 252);
+  const auto id_range = pantilt::apps::IntegerRange(0, 252);
   int first = 0, last = 252, id = 1, count = 0;
   int64_t value = 0;
   bool each = false, multi_turn = false;
@@ -451,23 +451,23 @@ int main(int argc, char** argv) {
   move->add_option("--pan-id", head.pan_id, "pan servo id")->check(id_range)->capture_default_str();
   move->add_option("--tilt-id", head.tilt_id, "tilt servo id")->check(id_range)->capture_default_str();
   move->add_option("--timeout", move_args.timeout_s, "seconds to arrive before giving up (exit 1)")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(pantilt::apps::PositiveSeconds())->capture_default_str();
   move->add_option("--tolerance", move_args.tolerance, "how close counts as arrived (deg, or rad with --rad)")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(pantilt::apps::FiniteRange(1e-9, 1e9))->capture_default_str();
   move->add_flag("--torque-off-on-exit", move_args.torque_off_on_exit,
                  "switch torque off at the end (default: hold; a released tilt joint drops)");
   auto* spin = app.add_subcommand("spin", "spin a wheel servo (velocity mode) at a rate for a while");
   spin->add_option("id", spin_args.id, "servo id (0-252)")->required()->check(id_range);
   spin->add_option("rate", spin_args.rate, "rate (deg/s, or rad/s with --rad); rounded towards zero to the "
                                            "0.229 rpm quantum")->required();
-  spin->add_option("--duration", spin_args.duration_s, "seconds")->check(CLI::NonNegativeNumber)->capture_default_str();
+  spin->add_option("--duration", spin_args.duration_s, "seconds")->check(pantilt::apps::SecondsOrZero())->capture_default_str();
   spin->add_flag("--force", spin_args.force,
                  "also spin a joint servo (not in velocity mode): it stops short of its position limits, "
                  "and its mode and torque are restored");
   auto* state = app.add_subcommand("state", "show live position and velocity");
   state->add_option("ids", ids, "servo ids, comma-separated (0-252)")->delimiter(',')->check(id_range)->capture_default_str();
   state->add_option("--count", count, "lines to print (0: forever)")->capture_default_str();
-  state->add_option("--rate", rate_hz, "lines per second")->check(CLI::PositiveNumber)->capture_default_str();
+  state->add_option("--rate", rate_hz, "lines per second")->check(pantilt::apps::FiniteRange(1e-3, 1000.0))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   try {

@@ -156,6 +156,17 @@ printf '1,1,5,5\n' > "$tmp/gt.txt"
 expect eval-curve-unwritable 1 "--curve /proc/x/c.csv: cannot write" - -- \
   "$bin/follow_eval" --pred "$tmp/boxes.csv" --gt "$tmp/gt.txt" --curve /proc/x/c.csv
 
+# A 640x480 video for a robot whose camera is 16:9 is refused (it would be stretched).
+"$sim" --scenario line --sensor vision --duration 0.2 --video "$tmp/cam.avi" --out "$tmp/render" \
+  --no-plots > /dev/null 2>&1 || { echo "FAIL: could not render a test video" >&2; failures=$((failures + 1)); }
+expect robot-input-aspect 1 "--input: 640x480 input, 1920x1080 .*another aspect ratio" "$o" -- \
+  "$robot" --input "$tmp/cam.avi" --dry-run --set camera.width_px=1920 --set camera.height_px=1080 \
+  --set camera.fx_px=600 --out "$o"
+
+# --- --help shows the defaults ---
+"$sim" --help | grep -Eq -- "--controller [^ ]*=servo" || { echo "FAIL: follow_sim --help hides defaults" >&2; failures=$((failures + 1)); }
+"$cmp" --help | grep -Eq -- "--out TEXT REQUIRED" || { echo "FAIL: follow_compare --help hides REQUIRED" >&2; failures=$((failures + 1)); }
+
 # --- every program answers --version ---
 for p in follow_sim follow_compare follow_tune follow_soak follow_faults follow_robot follow_track \
          follow_eval follow_bench dxl_tool dxl_bus_emulator; do

@@ -29,6 +29,12 @@ for key in '"scenario"' '"controller"' '"seed": 3' '"controller_params"' '"K1"' 
   grep -q "$key" "$out/a/summary.json" || fail "summary.json lacks $key"
 done
 
+# How the run was made: drivers, variant, versions; the intrinsics carry their units.
+for key in '"run"' '"drivers": "sim"' '"variant": null' '"version": "pantilt_follow ' '"eigen"' \
+           '"fx_px"' '"cx_px"' '"width_px"'; do
+  grep -q "$key" "$out/a/summary.json" || fail "summary.json lacks $key"
+done
+
 # With --timing the solve times are measured, so they are numbers rather than null.
 run --seed 3 --out "$out/t" --no-plots --timing >/dev/null
 grep -q '"solve_ms_p50": null' "$out/t/summary.json" && fail "--timing left solve_ms_p50 null"
