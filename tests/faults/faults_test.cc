@@ -111,10 +111,17 @@ TEST(FaultsInTheLoop, FailedReArmsNeverLeaveAServoDrivenWithItsWatchdogOff) {
   RunSettings settings;
   const sim::Scenario circle = sim::LoadScenario("paper-circle", {});
   settings.onset_s = DefaultOnset_s(circle);
-  const FaultResult r = RunFaultCase(circle, Case("corrupt-1pct"), settings);
-  EXPECT_GT(r.watchdog_rearms, 0u) << "the run did not exercise re-arming";
-  EXPECT_EQ(r.unguarded_drive_s, 0.0);
-  EXPECT_FALSE(r.stopped);
+  // Re-arms are rare at 1 %: which seeds need one shifts with every change to the commands (the
+  // rate quanta did), so the test runs six and asks that some re-arm and none drives unguarded.
+  std::size_t rearms = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    settings.seed = seed;
+    const FaultResult r = RunFaultCase(circle, Case("corrupt-1pct"), settings);
+    rearms += r.watchdog_rearms;
+    EXPECT_EQ(r.unguarded_drive_s, 0.0) << "seed " << seed;
+    EXPECT_FALSE(r.stopped) << "seed " << seed;
+  }
+  EXPECT_GT(rearms, 0u) << "no run exercised re-arming";
 }
 
 TEST(FaultsInTheLoop, SameSeedSameTable) {
