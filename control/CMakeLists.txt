@@ -28,6 +28,7 @@ target_link_libraries(pantilt_control
 # Estimators (issue 7)
 target_sources(pantilt_control PRIVATE
   src/estimation/estimating_controller.cc
+  src/estimation/person_predictor.cc
   src/estimation/image_drift_estimator.cc
   src/estimation/person_height_estimator.cc
   src/internal/solver_logging.cc)

@@ -37,6 +37,22 @@ bool SameCommand(const Command& a, const Command& b) {
 
 }  // namespace
 
+const char* ToString(LostTargetPolicy p) {
+  switch (p) {
+    case LostTargetPolicy::kHold: return "hold";
+    case LostTargetPolicy::kSweep: return "sweep";
+    case LostTargetPolicy::kPredict: return "predict";
+  }
+  return "unknown";
+}
+
+LostTargetPolicy LostTargetPolicyFrom(const std::string& name) {
+  for (auto p : {LostTargetPolicy::kHold, LostTargetPolicy::kSweep, LostTargetPolicy::kPredict}) {
+    if (name == ToString(p)) return p;
+  }
+  throw std::invalid_argument("unknown lost-target policy '" + name + "'");
+}
+
 bool CommandLimits::IsValid(std::string* error) const {
   auto fail = [error](const char* why) {
     if (error != nullptr) *error = why;
@@ -51,6 +67,22 @@ bool CommandLimits::IsValid(std::string* error) const {
   if (!(control_period_s > 0.0)) return fail("control period must be positive");
   if (!(lost_sweep_rate_radps >= 0.0)) return fail("lost-target sweep rate must be >= 0");
   if (!(image_margin_px >= 0.0)) return fail("image margin must be >= 0");
+  if (!(search_timeout_s >= 0.0) || !(search_max_bearing_std_rad > 0.0) ||
+      !(search_pan_margin_rad >= 0.0) || !(search_gain_per_s > 0.0) ||
+      !(search_yaw_gain_per_s >= 0.0) || !(prediction_weight_std_rad > 0.0) ||
+      !std::isfinite(search_timeout_s) || !std::isfinite(search_gain_per_s) ||
+      !std::isfinite(search_yaw_gain_per_s)) {
+    return fail("search timeout, margin and gains must be finite and >= 0 (gain, spreads > 0)");
+  }
+  if (!(search_max_off_axis_rad > 0.0 && search_max_off_axis_rad < 1.5)) {
+    return fail("search_max_off_axis_rad must be in (0, 1.5)");
+  }
+  if (!(2.0 * search_pan_margin_rad < pan_max_rad - pan_min_rad)) {
+    return fail("search pan margin leaves no pan range");
+  }
+  if (!(reacquire_gate_chi2 > 0.0) || !(reacquire_min_score >= 0.0)) {
+    return fail("re-acquisition gate must be > 0 and its minimum score >= 0");
+  }
   return true;
 }
 
@@ -76,27 +108,84 @@ double MaxRateTowardsLimit(double distance, double max_rate, double max_accel, d
 }
 
 SafeController::SafeController(std::unique_ptr<Controller> inner, const CommandLimits& limits,
-                               const models::PinholeCamera& camera)
+                               const models::PinholeCamera& camera,
+                               const estimation::PersonPredictorOptions* predictor)
     : inner_(std::move(inner)), limits_(limits), camera_(camera) {
   if (!inner_) throw std::invalid_argument("limit layer: no inner controller");
   std::string error;
   if (!limits_.IsValid(&error)) throw std::invalid_argument("limit layer: " + error);
   if (!camera_.IsValid(&error)) throw std::invalid_argument("limit layer camera: " + error);
+  if (predictor != nullptr && limits_.lost_policy == LostTargetPolicy::kPredict) {
+    predictor_.emplace(*predictor);
+  }
+}
+
+// A box after at least one step without one must agree with the prediction (a gate that grows
+// with its uncertainty) or look like the person (score); otherwise it is refused and counted.
+// A far box that looks right restarts the prediction from it.
+bool SafeController::AcceptBox(const Observation& obs) {
+  if (!predictor_) return true;
+  const estimation::PersonPrediction& p = predictor_->prediction();
+  const bool returning = p.valid && p.since_box_s > 1.5 * limits_.control_period_s;
+  if (returning) {
+    const double m2 = predictor_->GateDistance2(obs);
+    const bool agrees = !std::isfinite(m2) || m2 <= limits_.reacquire_gate_chi2;
+    if (!agrees && obs.score < limits_.reacquire_min_score) {
+      ++refused_boxes_;
+      return false;
+    }
+    if (!agrees) predictor_->Reset();
+  }
+  predictor_->Correct(obs);
+  return true;
 }
 
 Command SafeController::Compute(const Observation& obs) {
   Command wanted;
-  const bool usable =
+  bool usable =
       CheckObservation(obs, camera_, limits_.image_margin_px) == ObservationFault::kUsable;
+  bool refused = false;
+  if (predictor_) {
+    predictor_->Predict(obs);
+    if (usable && !AcceptBox(obs)) usable = false, refused = true;
+  }
   if (usable) {
     wanted = inner_->Compute(obs);
     diagnostics_ = inner_->diagnostics();
     last_seen_e_u_px_ = obs.u_px - camera_.cx_px;
+    sweep_direction_ = 0.0;
+  } else if (SearchActive()) {
+    if (inner_->FollowsPredictions()) {
+      // The MPC plans on the predicted points, their field-of-view terms weighted by how sure
+      // the prediction is.
+      const estimation::PersonPrediction& p = predictor_->prediction();
+      const estimation::PredictedImage img =
+          predictor_->Project(obs, limits_.search_max_off_axis_rad);
+      Observation virt = obs;
+      virt.u_px = img.u_px;
+      virt.v_px = img.v_px;
+      virt.v2_px = img.v2_px;
+      virt.valid = true;
+      virt.score = 0.0;
+      virt.predicted = true;
+      const double s2 = limits_.prediction_weight_std_rad * limits_.prediction_weight_std_rad;
+      virt.prediction_weight = s2 / (s2 + p.bearing_std_rad * p.bearing_std_rad);
+      wanted = inner_->Compute(virt);
+      diagnostics_ = inner_->diagnostics();
+    } else {
+      wanted = SearchCommand(obs);
+      diagnostics_ = Diagnostics{};
+    }
+    diagnostics_.searching = true;
+    diagnostics_.target_lost = true;
   } else {
-    wanted = LostTargetCommand();
+    const bool sweep = predictor_ && predictor_->prediction().valid;
+    wanted = sweep ? SweepCommand(obs) : LostTargetCommand();
     diagnostics_ = Diagnostics{};
+    diagnostics_.sweeping = sweep;
     diagnostics_.target_lost = true;
   }
+  diagnostics_.box_refused = refused;
   const Command finite{FiniteOrZero(wanted.V_r_mps), FiniteOrZero(wanted.omega_r_radps),
                        FiniteOrZero(wanted.omega_alpha_radps),
                        FiniteOrZero(wanted.omega_beta_radps)};
@@ -109,9 +198,59 @@ Command SafeController::Compute(const Observation& obs) {
   return out;
 }
 
+bool SafeController::SearchActive() const {
+  if (!predictor_) return false;
+  const estimation::PersonPrediction& p = predictor_->prediction();
+  return p.valid && p.since_box_s <= limits_.search_timeout_s &&
+         p.bearing_std_rad <= limits_.search_max_bearing_std_rad;
+}
+
+// Aims the camera at the predicted person: the pan at their bearing as far as its range (less
+// the margin) allows, the base turning the rest; the tilt at their centre, or higher when their
+// head would be above the image. The rate, acceleration and position limits come after.
+Command SafeController::SearchCommand(const Observation& obs) const {
+  const estimation::PersonPrediction& p = predictor_->prediction();
+  const estimation::PersonPredictorOptions& o = predictor_->options();
+  Command cmd;
+  const double lo = limits_.pan_min_rad + limits_.search_pan_margin_rad;
+  const double hi = limits_.pan_max_rad - limits_.search_pan_margin_rad;
+  const double pan_aim = std::clamp(p.bearing_rad, lo, hi);
+  if (std::isfinite(obs.alpha_rad)) {
+    cmd.omega_alpha_radps = limits_.search_gain_per_s * (pan_aim - obs.alpha_rad);
+  }
+  // Turning the base counter-clockwise lowers the bearing relative to it.
+  cmd.omega_r_radps = limits_.search_yaw_gain_per_s * (p.bearing_rad - pan_aim);
+  const double d = std::max(p.distance_m, 0.1);
+  const double centre = std::atan2(o.body.centre_height_m() - o.mount_height_m, d);
+  const double head = std::atan2(o.body.head_height_m() - o.mount_height_m, d);
+  const double image_top = std::atan(camera_.cy_px / camera_.fy_px);
+  const double tilt_aim = std::clamp(std::max(centre, head - 0.9 * image_top),
+                                     limits_.tilt_min_rad, limits_.tilt_max_rad);
+  if (std::isfinite(obs.beta_rad)) {
+    cmd.omega_beta_radps = limits_.search_gain_per_s * (tilt_aim - obs.beta_rad);
+  }
+  return cmd;
+}
+
+// After the search: the pan goes back and forth between its limits less the margin, starting
+// towards the last predicted bearing; base and tilt stop.
+Command SafeController::SweepCommand(const Observation& obs) {
+  Command cmd;
+  if (!std::isfinite(obs.alpha_rad)) return cmd;
+  const double lo = limits_.pan_min_rad + limits_.search_pan_margin_rad;
+  const double hi = limits_.pan_max_rad - limits_.search_pan_margin_rad;
+  if (sweep_direction_ == 0.0) {
+    sweep_direction_ = predictor_->prediction().bearing_rad >= obs.alpha_rad ? 1.0 : -1.0;
+  }
+  if (obs.alpha_rad >= hi) sweep_direction_ = -1.0;
+  if (obs.alpha_rad <= lo) sweep_direction_ = 1.0;
+  cmd.omega_alpha_radps = sweep_direction_ * limits_.lost_sweep_rate_radps;
+  return cmd;
+}
+
 Command SafeController::LostTargetCommand() const {
   Command cmd;  // base and tilt stop
-  if (limits_.lost_policy == LostTargetPolicy::kSweep && last_seen_e_u_px_ != 0.0) {
+  if (limits_.lost_policy != LostTargetPolicy::kHold && last_seen_e_u_px_ != 0.0) {
     // Person last seen right of centre (e_u > 0) lies clockwise: pan with negative rate.
     cmd.omega_alpha_radps =
         last_seen_e_u_px_ > 0.0 ? -limits_.lost_sweep_rate_radps : limits_.lost_sweep_rate_radps;
@@ -171,6 +310,9 @@ void SafeController::Reset() {
   inner_->Reset();
   last_ = Command{};
   last_seen_e_u_px_ = 0.0;
+  if (predictor_) predictor_->Reset();
+  sweep_direction_ = 0.0;
+  refused_boxes_ = 0;
   diagnostics_ = Diagnostics{};
 }
 
@@ -189,7 +331,11 @@ ParameterList SafeController::Parameters() const {
       {"pan_max_rad", limits_.pan_max_rad},
       {"tilt_min_rad", limits_.tilt_min_rad},
       {"tilt_max_rad", limits_.tilt_max_rad},
-      {"lost_sweep_rate_radps", limits_.lost_sweep_rate_radps}};
+      {"lost_sweep_rate_radps", limits_.lost_sweep_rate_radps},
+      {"lost_policy", static_cast<double>(limits_.lost_policy)},
+      {"search_timeout_s", limits_.search_timeout_s},
+      {"reacquire_gate_chi2", limits_.reacquire_gate_chi2},
+      {"reacquire_min_score", limits_.reacquire_min_score}};
   p.insert(p.end(), limits.begin(), limits.end());
   return p;
 }

@@ -59,16 +59,17 @@ class TrajectoryCost final : public ceres::CostFunction {
       Eigen::Matrix<double, kNs, 1> dpen = Eigen::Matrix<double, kNs, 1>::Zero();
       for (int i = 0; i < kNs; ++i) {
         const SoftConstraint& sc = ocp_.soft()[i];
+        const double price = sqrt_l2_(i) * std::sqrt(Ocp::SoftWeight(i, *input_));
         const double c = sc.Value(x);
         double v = 0.0;
         if (c > sc.upper) {
           v = c - sc.upper;
-          dpen(i) = sqrt_l2_(i);
+          dpen(i) = price;
         } else if (c < sc.lower) {
           v = sc.lower - c;
-          dpen(i) = -sqrt_l2_(i);
+          dpen(i) = -price;
         }
-        r[kNx + i] = sqrt_l2_(i) * v;
+        r[kNx + i] = price * v;
       }
       if (jacobians == nullptr) continue;
       const auto a = jac.leftCols<kNx>();

@@ -100,6 +100,9 @@ Command MpcController::Compute(const Observation& obs) {
     in.last_u = last_u_;
     in.image_drift_pxps = drift_pxps_;
     in.since_previous_s = have_solved_ ? obs.t_s - last_solve_t_s_ : 0.0;
+    if (obs.predicted && std::isfinite(obs.prediction_weight)) {
+      in.fov_weight = std::clamp(obs.prediction_weight, 1e-6, 1.0);
+    }
     const MpcSolution sol = solver_->Solve(in);
     have_solved_ = true;
     last_solve_t_s_ = obs.t_s;

@@ -94,7 +94,9 @@ double MultipleShootingNlp::Objective(const double* x) const {
     f += (r.array() * u.array().square()).sum() + (s.array() * du.array().square()).sum();
     const StateVec xs = StateAt(x, k + 1);
     f += (ocp_.StateWeight(k + 1).array() * xs.array().square()).sum();
-    for (int i = 0; i < kNs; ++i) f += ocp_.soft()[i].Price(x[S(k + 1) + i]);
+    for (int i = 0; i < kNs; ++i) {
+      f += Ocp::SoftWeight(i, input_) * ocp_.soft()[i].Price(x[S(k + 1) + i]);
+    }
   }
   return f;
 }
@@ -111,7 +113,7 @@ void MultipleShootingNlp::Gradient(const double* x, double* grad) const {
         2.0 * ocp_.StateWeight(k + 1).cwiseProduct(StateAt(x, k + 1));
     for (int i = 0; i < kNs; ++i) {
       const SoftConstraint& c = ocp_.soft()[i];
-      grad[S(k + 1) + i] = c.l1 + 2.0 * c.l2 * x[S(k + 1) + i];
+      grad[S(k + 1) + i] = Ocp::SoftWeight(i, input_) * (c.l1 + 2.0 * c.l2 * x[S(k + 1) + i]);
     }
   }
 }
@@ -273,7 +275,9 @@ void MultipleShootingNlp::HessianValues(const double* x, double obj_factor,
     }
     const StateVec& q = ocp_.StateWeight(k + 1);
     for (int j = 0; j < kNx; ++j) values[e++] = obj_factor * 2.0 * q(j);
-    for (int i = 0; i < kNs; ++i) values[e++] = obj_factor * 2.0 * ocp_.soft()[i].l2;
+    for (int i = 0; i < kNs; ++i) {
+      values[e++] = obj_factor * 2.0 * Ocp::SoftWeight(i, input_) * ocp_.soft()[i].l2;
+    }
   }
   if (hessian_ != HessianMode::kExact) return;
   UpdateStages(x);

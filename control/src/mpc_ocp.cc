@@ -106,10 +106,10 @@ double Ocp::Cost(const MpcInput& in, const std::vector<InputVec>& inputs,
     x = Step(x, u, in.image_drift_pxps);
     if (states != nullptr) states->push_back(x);
     cost += (StateWeight(k + 1).array() * x.array().square()).sum();
-    for (const SoftConstraint& c : soft_) {
-      const double v = c.Violation(x);
+    for (int i = 0; i < kNs; ++i) {
+      const double v = soft_[i].Violation(x);
       worst = std::max(worst, v);
-      cost += c.Price(v);
+      cost += SoftWeight(i, in) * soft_[i].Price(v);
     }
   }
   if (max_violation != nullptr) *max_violation = worst;

@@ -66,7 +66,8 @@ controller:
   assumed_person_height_m: 1.8
   servo: {K1: 1, K2: 1, K3: 1, pan_deadband_rad: 0.5235987755982988, pan_to_yaw_gain_per_s: 0.1}
   saturation: uniform
-  lost_target: {policy: sweep, sweep_rate_radps: 0.3, image_margin_px: 0}
+  lost_target: {policy: predict, sweep_rate_radps: 0.3, image_margin_px: 0, search_timeout_s: 3,
+                reacquire_gate_chi2: 13.8, reacquire_min_score: 0.6}
   estimation: {drift_feedforward: false, height: false, smooth_path: true, pixel_std_px: 2,
                height_prior_m: 1.7, height_prior_std_m: 0.3}
 mpc:

@@ -61,8 +61,12 @@ std::unique_ptr<control::Controller> MakeController(const std::string& name,
     for (const auto& n : ControllerNames()) known += " " + n;
     throw std::invalid_argument("unknown controller '" + name + "' (known:" + known + ")");
   }
+  control::estimation::PersonPredictorOptions predictor;
+  predictor.camera = c.camera;
+  predictor.mount_height_m = c.rig.mount_height_m;
+  predictor.body.height_m = c.controller.assumed_person_height_m;
   auto safe = std::make_unique<control::SafeController>(std::move(inner), c.controller.limits,
-                                                        c.camera);
+                                                        c.camera, &predictor);
   return WithEstimators(std::move(safe), c);
 }
 

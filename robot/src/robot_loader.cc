@@ -153,13 +153,14 @@ void ReadEstimation(ConfigSection s, RobotConfig* config, Reader& r) {
 
 void ReadLostTarget(ConfigSection s, RobotConfig* config, Reader& r) {
   r.Custom(s, "policy", PANTILT_FIELD(controller.limits.lost_policy), [&] {
-    const bool hold = config->controller.limits.lost_policy == control::LostTargetPolicy::kHold;
-    return s.Choice("policy", hold ? "hold" : "sweep", {"hold", "sweep"}) == "hold"
-               ? control::LostTargetPolicy::kHold
-               : control::LostTargetPolicy::kSweep;
+    const std::string now = control::ToString(config->controller.limits.lost_policy);
+    return control::LostTargetPolicyFrom(s.Choice("policy", now, {"hold", "sweep", "predict"}));
   });
   r.Number(s, "sweep_rate_radps", PANTILT_FIELD(controller.limits.lost_sweep_rate_radps));
   r.Number(s, "image_margin_px", PANTILT_FIELD(controller.limits.image_margin_px));
+  r.Number(s, "search_timeout_s", PANTILT_FIELD(controller.limits.search_timeout_s));
+  r.Number(s, "reacquire_gate_chi2", PANTILT_FIELD(controller.limits.reacquire_gate_chi2));
+  r.Number(s, "reacquire_min_score", PANTILT_FIELD(controller.limits.reacquire_min_score));
   s.RejectUnknownKeys();
 }
 

@@ -200,9 +200,12 @@ std::string ScenarioYaml(const Scenario& s) {
     << ", pan_to_yaw_gain_per_s: " << Exact(servo.pan_to_yaw_gain_per_s) << "}\n  saturation: "
     << (l.saturation == control::SaturationMode::kUniform ? "uniform" : "per_axis")
     << "\n  lost_target: {policy: "
-    << (l.lost_policy == control::LostTargetPolicy::kHold ? "hold" : "sweep")
+    << control::ToString(l.lost_policy)
     << ", sweep_rate_radps: " << Exact(l.lost_sweep_rate_radps)
-    << ", image_margin_px: " << Exact(l.image_margin_px) << "}\n";
+    << ", image_margin_px: " << Exact(l.image_margin_px)
+    << ", search_timeout_s: " << Exact(l.search_timeout_s)
+    << ", reacquire_gate_chi2: " << Exact(l.reacquire_gate_chi2)
+    << ", reacquire_min_score: " << Exact(l.reacquire_min_score) << "}\n";
   o << "metrics: {settle_s: " << Exact(s.settle_s) << "}\n";
   return o.str();
 }

@@ -7,6 +7,7 @@
 //   input of the model linearised at rest;
 // - with one pan bound active, the Ipopt solution satisfies the KKT conditions of the
 //   multiple-shooting NLP (multipliers recovered by least squares, signs checked).
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <utility>
@@ -15,6 +16,7 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "pantilt/control/mpc/ceres_costs.h"
 #include "pantilt/control/mpc/mpc_solver.h"
 #include "pantilt/control/mpc/multiple_shooting.h"
 #include "pantilt/control/mpc/ocp.h"
@@ -165,6 +167,45 @@ TEST(BackendAgreement, SameOptimumAtAViolatedSoftConstraintWithoutL1) {
   EXPECT_LT((c.ceres.inputs[0] - c.ipopt.inputs[0]).lpNorm<Eigen::Infinity>(), 5e-3);
   EXPECT_GE(c.ceres_cost, c.ipopt_cost * (1.0 - 1e-9));
   EXPECT_LT(c.ceres_cost, 1.02 * c.ipopt_cost);
+}
+
+// A predicted person (limit layer, target lost): the image terms weigh fov_weight < 1. The Ocp,
+// the multiple-shooting NLP and the Ceres residuals weigh them alike: at the same plan, the
+// change of the weight changes each objective by the same amount (input costs do not depend
+// on it; L1 off, which Ceres cannot hold).
+TEST(BackendAgreement, ImageTermsOfAPredictedPersonAreWeightedAlike) {
+  MpcProblem p = Problem(8);
+  p.weights.fov_slack_l1_per_px = 0.0;
+  p.weights.joint_slack_l1_per_rad = 0.0;
+  MpcInput in;
+  in.x0 << 420.0, 0.0, 0.0, 0.0, kRestTilt_rad;  // predicted beyond the right border
+  in.image_drift_pxps << 100.0, 0.0, 0.0;
+  const Ocp ocp(p);
+  MultipleShootingNlp nlp(p, HessianMode::kGaussNewton);
+  std::vector<double> x(nlp.num_variables());
+  auto objectives = [&](double weight) {
+    in.fov_weight = weight;
+    nlp.SetInput(in);
+    nlp.ColdStart(x.data());
+    MpcSolution plan;
+    nlp.Extract(x.data(), &plan);
+    const auto trajectory = MakeTrajectoryCost(p, &in);
+    std::vector<std::vector<double>> blocks;
+    std::vector<const double*> ptrs;
+    for (const InputVec& u : plan.inputs) blocks.push_back({u(0), u(1), u(2), u(3)});
+    for (const auto& b : blocks) ptrs.push_back(b.data());
+    std::vector<double> r(trajectory->num_residuals());
+    EXPECT_TRUE(trajectory->Evaluate(ptrs.data(), r.data(), nullptr));
+    double ceres = 0.0;
+    for (double v : r) ceres += v * v;
+    return std::array<double, 3>{ocp.Cost(in, plan.inputs), nlp.Objective(x.data()), ceres};
+  };
+  const auto full = objectives(1.0);
+  const auto weighted = objectives(0.2);
+  const double change = full[0] - weighted[0];
+  EXPECT_GT(change, 1.0) << "an image constraint must be violated";
+  EXPECT_NEAR(full[1] - weighted[1], change, 1e-9 * full[0]);
+  EXPECT_NEAR(full[2] - weighted[2], change, 1e-9 * full[0]);
 }
 
 // BackendDifferences(), soft constraints: Ceres has no L1 term, so with it Ceres's plan is

@@ -57,6 +57,7 @@ TEST(CeresCosts, TrajectorySensitivitiesMatchFiniteDifferences) {
   MpcInput in;
   in.x0 << 60.0, 15.0, 20.0, 0.4, 0.3;
   in.image_drift_pxps << 8.0, -3.0, 1.0;
+  in.fov_weight = 0.4;  // a predicted person's weight on the image terms
   std::vector<std::vector<double>> params(p.horizon);
   for (auto& b : params) b = {0.3 * u(rng), 0.3 * u(rng), 0.6 * u(rng), 0.3 * u(rng)};
   const auto cost = MakeTrajectoryCost(p, &in);

@@ -17,6 +17,7 @@ MpcInput RandomInput(std::mt19937* rng) {
   in.x0 << 100 * u(*rng), 20 * u(*rng), 40 * u(*rng), 0.5 * u(*rng), 0.3 + 0.1 * u(*rng);
   in.last_u << 0.3 * u(*rng), 0.3 * u(*rng), 0.5 * u(*rng), 0.2 * u(*rng);
   in.image_drift_pxps << 10 * u(*rng), 5 * u(*rng), 2 * u(*rng);
+  in.fov_weight = 0.65 + 0.35 * u(*rng);  // a predicted person's weight on the image terms
   return in;
 }
 

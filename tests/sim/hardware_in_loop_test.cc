@@ -18,8 +18,12 @@ struct MaxDiff {
   double joint_rad = 0, pose_m = 0, image_px = 0;
 };
 
+// The lost-target policy is the sweep: the paper circle loses the person for 0.2 s at its start,
+// and the predicted search (fed by velocities from quantized encoders) would amplify the
+// drivers' tick-level differences into the whole trace; this compares the motor stacks.
 MaxDiff Compare(const std::string& scenario_name, double duration_s) {
-  const Scenario s = LoadScenario(scenario_name, {"duration_s=" + std::to_string(duration_s)});
+  const Scenario s = LoadScenario(scenario_name, {"duration_s=" + std::to_string(duration_s),
+                                                  "controller.lost_target.policy=sweep"});
   auto pure_law = MakeController("servo", s);
   auto hil_law = MakeController("servo", s);
   const RunResult pure = RunClosedLoop(s, *pure_law, RunOptions{});

@@ -6,9 +6,11 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "pantilt/control/controller.h"
+#include "pantilt/control/estimation/person_predictor.h"
 #include "pantilt/models/camera.h"
 
 namespace pantilt::control {
@@ -18,7 +20,13 @@ struct AxisLimits {
   double max_accel = 4.0;  // rad/s^2 or m/s^2
 };
 
-enum class LostTargetPolicy { kHold, kSweep };
+// While no box is accepted: hold still; sweep the pan towards the side the person was last seen;
+// or predict: follow the person predicted from their last motion (estimation/person_predictor.h)
+// until search_timeout_s, then a bounded sweep. kPredict without a predictor is kSweep.
+enum class LostTargetPolicy { kHold, kSweep, kPredict };
+const char* ToString(LostTargetPolicy p);  // hold, sweep, predict
+// The policy a name gives; throws std::invalid_argument for another name.
+LostTargetPolicy LostTargetPolicyFrom(const std::string& name);
 
 // How a command beyond the rate or acceleration limits is cut back. Per axis: each input is
 // clipped on its own (the paper's plain saturation; the inputs then no longer solve eq11
@@ -36,9 +44,27 @@ struct CommandLimits {
   double tilt_max_rad = 1.0;
   double control_period_s = 0.025;      // the accel limits act per period
   SaturationMode saturation = SaturationMode::kUniform;
-  LostTargetPolicy lost_policy = LostTargetPolicy::kSweep;
+  LostTargetPolicy lost_policy = LostTargetPolicy::kPredict;
   double lost_sweep_rate_radps = 0.3;   // pan rate towards where the person was last seen
   double image_margin_px = 0.0;         // a box point closer than this to a border counts as out
+  // kPredict: follow the prediction this long after the last accepted box, or until its bearing
+  // is more uncertain than search_max_bearing_std_rad; then sweep the pan between its limits
+  // (less search_pan_margin_rad) at lost_sweep_rate_radps.
+  double search_timeout_s = 3.0;
+  double search_max_bearing_std_rad = 1.0;
+  double search_pan_margin_rad = 0.3;   // the base turns once the pan target is this near a limit
+  double search_gain_per_s = 4.0;       // pan and tilt rate per rad of aim error
+  double search_yaw_gain_per_s = 2.0;   // base yaw rate per rad of bearing beyond the pan's reach
+  // Predicted points further off the optical axis are drawn at this angle (outside the image of
+  // any lens up to 140 degrees across).
+  double search_max_off_axis_rad = 1.3;
+  // MPC weight of the predicted points: s^2 / (s^2 + bearing_std^2) with s this.
+  double prediction_weight_std_rad = 0.2;
+  // A box after a loss is accepted if within this squared Mahalanobis distance of the prediction
+  // (2 dof; 13.8 leaves out 0.1 % of true returns), or if its score is at least
+  // reacquire_min_score (the tracker's appearance-gated confidence); otherwise refused.
+  double reacquire_gate_chi2 = 13.8;
+  double reacquire_min_score = 0.6;
 
   bool IsValid(std::string* error) const;
 };
@@ -55,8 +81,10 @@ double MaxRateTowardsLimit(double distance, double max_rate, double max_accel, d
 // Decorates any controller with the limit layer.
 class SafeController final : public Controller {
  public:
+  // With predictor options, kPredict follows the predicted person; without, it sweeps.
   SafeController(std::unique_ptr<Controller> inner, const CommandLimits& limits,
-                 const models::PinholeCamera& camera);
+                 const models::PinholeCamera& camera,
+                 const estimation::PersonPredictorOptions* predictor = nullptr);
 
   Command Compute(const Observation& observation) override;
   void Reset() override;
@@ -69,9 +97,16 @@ class SafeController final : public Controller {
   }
 
   const CommandLimits& limits() const { return limits_; }
+  // Boxes refused since Reset (far from the prediction, poor score).
+  long refused_boxes() const { return refused_boxes_; }
+  const std::optional<estimation::PersonPredictor>& predictor() const { return predictor_; }
 
  private:
+  bool AcceptBox(const Observation& obs);
   Command LostTargetCommand() const;
+  Command SearchCommand(const Observation& obs) const;
+  Command SweepCommand(const Observation& obs);
+  bool SearchActive() const;
   Command LimitRatesAndAccelerations(const Command& cmd) const;
   Command LimitPositions(const Command& cmd, const Observation& obs) const;
 
@@ -80,6 +115,9 @@ class SafeController final : public Controller {
   models::PinholeCamera camera_;
   Command last_;
   double last_seen_e_u_px_ = 0.0;
+  std::optional<estimation::PersonPredictor> predictor_;
+  double sweep_direction_ = 0.0;  // +1 / -1 while sweeping, 0 before the sweep starts
+  long refused_boxes_ = 0;
   Diagnostics diagnostics_;
 };
 

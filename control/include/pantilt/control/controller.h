@@ -30,6 +30,12 @@ struct Observation {
   double odom_theta_rad = 0.0;
   double base_speed_mps = 0.0;
   double base_yaw_rate_radps = 0.0;
+  // Set by the limit layer while the person is lost: the box is the person predicted from their
+  // last motion (estimation/person_predictor.h), possibly outside the image, and its weight in
+  // (0, 1] falls as the prediction's uncertainty grows. Only controllers whose
+  // FollowsPredictions() is true are given such observations.
+  bool predicted = false;
+  double prediction_weight = 1.0;
 };
 
 struct Command {
@@ -53,6 +59,11 @@ struct Diagnostics {
   double height_std_m = kNaN;
   bool height_confident = false;
   double height_applied_m = kNaN;   // the height behind the lambdas the controller uses now
+  // Limit layer, while lost: the command follows the predicted person (search), or sweeps after
+  // the search timed out; a returning box far from the prediction with a poor score was refused.
+  bool searching = false;
+  bool sweeping = false;
+  bool box_refused = false;
 
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 };
@@ -72,6 +83,8 @@ class Controller {
   // The command the motors actually received after any later layer (the limit layer) changed
   // it; controllers that plan from their last input (MPC) take increments against it.
   virtual void NotifyApplied(const Command& /*applied*/) {}
+  // True when the controller acts on predicted observations (Observation::predicted) as well.
+  virtual bool FollowsPredictions() const { return false; }
   // Estimates from the estimators. A controller that uses them overrides these and returns true.
   // drift: the part of [de_u, de_v, de_v2]/dt (px/s) that the robot's own motion does not explain.
   virtual bool SetImageDrift(const std::array<double, 3>& /*drift_pxps*/) { return false; }

@@ -63,6 +63,9 @@ class MpcController final : public Controller {
   // layer's position braking) changed it: increments of the next solve are taken against it.
   // Non-finite values are ignored.
   void NotifyApplied(const Command& applied) override;
+  // Plans on predicted observations too, their image soft constraints weighted by
+  // Observation::prediction_weight (MpcInput::fov_weight).
+  bool FollowsPredictions() const override { return true; }
   // A new person height (from the height estimator): the model's lambdas change, so the
   // backend is rebuilt on it (a rare event: warm start and the solver's setup are lost once).
   bool SetHeightConstraint(const models::HeightConstraint& height) override;

@@ -20,6 +20,7 @@ namespace pantilt::control::mpc {
 constexpr int kNx = 5;  // e_u, e_v, e_v2 (px), alpha, beta (rad)
 constexpr int kNu = 4;  // V_r (m/s), omega_r, omega_alpha, omega_beta (rad/s)
 constexpr int kNs = 5;  // soft constraints per stage, see Ocp::soft() (ocp.h)
+constexpr int kNsImage = 3;  // the first kNs: centre column, centre row, head top in view
 
 using StateVec = Eigen::Matrix<double, kNx, 1>;
 using InputVec = Eigen::Matrix<double, kNu, 1>;
@@ -78,6 +79,10 @@ struct MpcInput {
   // time axis. A stage (dt_s) is often longer than a control period, so a whole-stage shift
   // would start every solve half a stage off the optimum.
   double since_previous_s = 0.0;
+  // Scales the prices of the image soft constraints (the first kNsImage of Ocp::soft()): 1 on a
+  // seen box; while the person is only predicted, the limit layer's weight in (0, 1], which
+  // falls as the prediction's uncertainty grows.
+  double fov_weight = 1.0;
 };
 
 // Continuous dynamics with the drift, templated for Jets.

@@ -6,12 +6,13 @@
 // measured consequence, in BackendDifferences() and nowhere else.
 //
 //   minimise  sum_{k=1..N} |x_k|^2_{Q_k} + sum_{k=0..N-1} (|u_k|^2_R + |u_k - u_{k-1}|^2_S)
-//             + sum_{k=1..N} sum_i (l1_i v_ik + l2_i v_ik^2)
+//             + sum_{k=1..N} sum_i w_i (l1_i v_ik + l2_i v_ik^2)
 //   subject to x_{k+1} = F(x_k, u_k) (RK4, zero-order hold, drift added to the error rates)
 //              |u_k| <= max_rate;  |u_k - u_{k-1}| <= max_increment for k >= 1;
 //              u_0 in FirstInputBounds(u_{-1}) (rate box within one control period's accel)
 //   where     v_ik = max(0, c_i x_k - upper_i, lower_i - c_i x_k) (soft constraint i violated)
-//   Q_k = Q for k < N and terminal_scale * Q at k = N; u_{-1} = the last applied command.
+//   Q_k = Q for k < N and terminal_scale * Q at k = N; u_{-1} = the last applied command;
+//   w_i = MpcInput::fov_weight for the image constraints (i < kNsImage), 1 for the joints.
 #pragma once
 
 #include <array>
@@ -66,6 +67,8 @@ class Ocp {
 
   // Soft constraints, the same on every state x_1..x_N.
   const std::array<SoftConstraint, kNs>& soft() const { return soft_; }
+  // w_i of the objective: the weight of soft constraint i's price in this solve.
+  static double SoftWeight(int i, const MpcInput& in) { return i < kNsImage ? in.fov_weight : 1.0; }
 
   // The objective of an input sequence simulated from in.x0 (the states it gives are written
   // to *states, x_0..x_N, when asked). The largest soft-constraint violation goes to
