@@ -2,5 +2,5 @@ pantilt_add_test_executable(sim_tests
   SOURCES simulator_test.cc scenario_loader_test.cc person_sensor_test.cc
           scenario_generator_test.cc mpc_closed_loop_test.cc hardware_in_loop_test.cc
           estimation_wiring_test.cc vision_loop_test.cc world_occluder_test.cc
-          lost_accounting_test.cc
+          lost_accounting_test.cc lost_scenarios_test.cc
   LIBS pantilt::sim)
