@@ -175,6 +175,7 @@ void ReadController(ConfigSection s, RobotConfig* config, Reader& r) {
                ? control::SaturationMode::kUniform
                : control::SaturationMode::kPerAxis;
   });
+  r.Flag(s, "latency_compensation", PANTILT_FIELD(controller.latency_compensation));
   ReadEstimation(s.Section("estimation"), config, r);
   ReadLostTarget(s.Section("lost_target"), config, r);
   s.RejectUnknownKeys();
@@ -222,6 +223,7 @@ void ReadMpc(ConfigSection s, RobotConfig* config, Reader& r) {
                : mpc::MpcBackend::kCeres;
   });
   r.Number(s, "deadline_s", PANTILT_FIELD(controller.mpc.solver.deadline_s));
+  r.Number(s, "cold_start_deadline_s", PANTILT_FIELD(controller.mpc.solver.cold_start_deadline_s));
   r.Flag(s, "untimed", PANTILT_FIELD(controller.mpc.solver.untimed));
   r.Integer(s, "max_iterations", PANTILT_FIELD(controller.mpc.solver.max_iterations));
   r.Integer(s, "ceres_max_iterations", PANTILT_FIELD(controller.mpc.solver.ceres_max_iterations));
@@ -265,6 +267,9 @@ std::vector<std::string> ListRobots() {
 
 std::string ResolveRobotPath(const std::string& name_or_path) {
   if (fs::is_regular_file(name_or_path)) return name_or_path;
+  if (fs::is_directory(name_or_path)) {
+    throw ConfigError("robot '" + name_or_path + "' is a folder; give a YAML file or a shipped name");
+  }
   const fs::path shipped = fs::path(RobotDirectory()) / (name_or_path + ".yaml");
   if (fs::is_regular_file(shipped)) return shipped.string();
   std::string known;

@@ -4,10 +4,12 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
 #include "pantilt/models/data_paths.h"
+#include "pantilt/robot/checked_reader.h"
 #include "pantilt/robot/robot_loader.h"
 
 namespace pantilt::sim {
@@ -31,25 +33,58 @@ void RequireAboveCamera(const ConfigSection& s, const std::string& key, double h
   }
 }
 
+// A run keeps one trace row per control step in memory and computes every physics step: a
+// scenario that would need more is refused before it starts (it would end in std::bad_alloc,
+// or run for days), naming the key and the size.
+void RequireRunFits(const ConfigSection& root, const ConfigSection& rates, const Scenario& s) {
+  const double control_steps = s.duration_s * s.control_hz;
+  const double physics_steps = s.duration_s * s.physics_hz;
+  auto size = [](double x) {
+    std::ostringstream text;
+    text << std::setprecision(3) << x;
+    return text.str();
+  };
+  if (control_steps > kMaxControlSteps) {
+    root.Fail("duration_s", "a run of " + size(s.duration_s) + " s at " + size(s.control_hz) +
+                                " Hz would make " + size(control_steps) +
+                                " control steps; at most " + size(kMaxControlSteps));
+  }
+  if (physics_steps > kMaxPhysicsSteps) {
+    rates.Fail("physics_hz", size(s.physics_hz) + " Hz for " + size(s.duration_s) +
+                                 " s would make " + size(physics_steps) +
+                                 " physics steps; at most " + size(kMaxPhysicsSteps));
+  }
+}
+
+// Through the checked reader, so that a rule of TrajectorySpec::IsValid is blamed on the key
+// that broke it, not always on `type`.
 TrajectorySpec ReadTrajectory(ConfigSection s) {
   TrajectorySpec t;
-  const std::string type = s.Choice(
-      "type", "static", {"static", "circle", "line", "stop_and_go", "figure_eight", "random_walk"});
-  ParseTrajectoryType(type, &t.type);
-  t.center_m = Point(s, "center_m", t.center_m);
-  t.radius_m = s.Number("radius_m", t.radius_m);
-  t.rate_radps = s.Number("rate_radps", t.rate_radps);
-  t.phase_rad = s.Number("phase_rad", t.phase_rad);
-  t.start_m = Point(s, "start_m", t.start_m);
-  t.heading_rad = s.Number("heading_rad", t.heading_rad);
-  t.speed_mps = s.Number("speed_mps", t.speed_mps);
-  t.walk_s = s.Number("walk_s", t.walk_s);
-  t.stop_s = s.Number("stop_s", t.stop_s);
-  t.turn_rate_std_radps = s.Number("turn_rate_std_radps", t.turn_rate_std_radps);
-  t.start_delay_s = s.Number("start_delay_s", t.start_delay_s);
+  robot::CheckedReader<TrajectorySpec> r(
+      &t, [](const TrajectorySpec& x, std::string* why) { return x.IsValid(why); });
+#define PANTILT_TRAJECTORY(member) [](TrajectorySpec& x) -> auto& { return x.member; }
+  r.Custom(s, "type", PANTILT_TRAJECTORY(type), [&] {
+    TrajectoryType type = t.type;
+    ParseTrajectoryType(s.Choice("type", "static",
+                                 {"static", "circle", "line", "stop_and_go", "figure_eight",
+                                  "random_walk"}),
+                        &type);
+    return type;
+  });
+  r.Custom(s, "center_m", PANTILT_TRAJECTORY(center_m), [&] { return Point(s, "center_m", t.center_m); });
+  r.Number(s, "radius_m", PANTILT_TRAJECTORY(radius_m));
+  r.Number(s, "rate_radps", PANTILT_TRAJECTORY(rate_radps));
+  r.Number(s, "phase_rad", PANTILT_TRAJECTORY(phase_rad));
+  r.Custom(s, "start_m", PANTILT_TRAJECTORY(start_m), [&] { return Point(s, "start_m", t.start_m); });
+  r.Number(s, "heading_rad", PANTILT_TRAJECTORY(heading_rad));
+  r.Number(s, "speed_mps", PANTILT_TRAJECTORY(speed_mps));
+  r.Number(s, "walk_s", PANTILT_TRAJECTORY(walk_s));
+  r.Number(s, "stop_s", PANTILT_TRAJECTORY(stop_s));
+  r.Number(s, "turn_rate_std_radps", PANTILT_TRAJECTORY(turn_rate_std_radps));
+  r.Number(s, "start_delay_s", PANTILT_TRAJECTORY(start_delay_s));
+#undef PANTILT_TRAJECTORY
   s.RejectUnknownKeys();
-  std::string why;
-  if (!t.IsValid(&why)) s.Fail("type", why);
+  r.Check(s, "type");
   return t;
 }
 
@@ -85,31 +120,62 @@ WorldOccluder ReadOccluder(ConfigSection s) {
   return o;
 }
 
-std::vector<WorldOccluder> ReadWorld(ConfigSection s, const RigSpec& rig) {
-  std::vector<WorldOccluder> out;
+WorldRoom ReadRoom(ConfigSection s, const RigSpec& rig) {
+  WorldRoom room;
+  room.center_m = Point(s, "center_m", room.center_m);
+  room.size_m = Point(s, "size_m", room.size_m);
+  room.wall_height_m = s.Number("wall_height_m", room.wall_height_m);
+  s.RejectUnknownKeys();
+  if (!(room.size_m.x() > 0.0 && room.size_m.y() > 0.0)) s.Fail("size_m", "both sides must be positive");
+  if (!(room.wall_height_m > 0.0)) s.Fail("wall_height_m", "must be positive");
+  if (!room.Contains({rig.initial.x_m, rig.initial.y_m})) {
+    s.Fail("size_m", "the robot starts outside the room");
+  }
+  return room;
+}
+
+void ReadWorld(ConfigSection s, Scenario* scenario) {
+  const RigSpec& rig = scenario->rig;
   const Eigen::Vector3d camera_start(rig.initial.x_m, rig.initial.y_m, rig.mount_height_m);
   for (const ConfigSection& o : s.List("occluders")) {
-    out.push_back(ReadOccluder(o));
+    scenario->occluders.push_back(ReadOccluder(o));
     // The simulator has no collisions; a camera starting inside a box would see nothing at all.
-    if (out.back().Contains(camera_start)) o.Fail("center_m", "the robot starts inside it");
+    if (scenario->occluders.back().Contains(camera_start)) {
+      o.Fail("center_m", "the robot starts inside it");
+    }
+  }
+  scenario->room = ReadRoom(s.Section("room"), rig);
+  // A person who starts outside the walls would be hidden from the first frame on.
+  if (!scenario->room.Contains(Person(scenario->person, Rng(0)).position_m())) {
+    s.Fail("room", "the person starts outside the room");
+  }
+  for (const PersonSpec& other : scenario->others) {
+    if (!scenario->room.Contains(Person(other, Rng(0)).position_m())) {
+      s.Fail("room", "a person in 'others' starts outside the room");
+    }
   }
   s.RejectUnknownKeys();
-  return out;
 }
 
 SensorOptions ReadSensor(ConfigSection s) {
   SensorOptions o;
-  const std::string model = s.Choice("model", "ideal", {"ideal", "noisy", "vision"});
-  o.model = model == "ideal"   ? SensorModel::kIdeal
-            : model == "noisy" ? SensorModel::kNoisy
-                               : SensorModel::kVision;
-  o.noise_px = s.Number("noise_px", o.noise_px);
-  o.latency_s = s.Number("latency_s", o.latency_s);
-  o.dropout_prob = s.Number("dropout_prob", o.dropout_prob);
-  o.occlusions_s = s.Intervals("occlusions_s");
+  robot::CheckedReader<SensorOptions> r(
+      &o, [](const SensorOptions& x, std::string* why) { return x.IsValid(why); });
+#define PANTILT_SENSOR(member) [](SensorOptions& x) -> auto& { return x.member; }
+  r.Custom(s, "model", PANTILT_SENSOR(model), [&] {
+    const std::string model = s.Choice("model", "ideal", {"ideal", "noisy", "vision"});
+    return model == "ideal"   ? SensorModel::kIdeal
+           : model == "noisy" ? SensorModel::kNoisy
+                              : SensorModel::kVision;
+  });
+  r.Number(s, "noise_px", PANTILT_SENSOR(noise_px));
+  r.Number(s, "latency_s", PANTILT_SENSOR(latency_s));
+  r.Number(s, "rate_hz", PANTILT_SENSOR(rate_hz));
+  r.Number(s, "dropout_prob", PANTILT_SENSOR(dropout_prob));
+  r.Custom(s, "occlusions_s", PANTILT_SENSOR(occlusions_s), [&] { return s.Intervals("occlusions_s"); });
+#undef PANTILT_SENSOR
   s.RejectUnknownKeys();
-  std::string why;
-  if (!o.IsValid(&why)) s.Fail("model", why);
+  r.Check(s, "model");
   return o;
 }
 
@@ -121,6 +187,9 @@ std::string ScenarioDirectory() {
 
 std::string ResolveScenarioPath(const std::string& name_or_path) {
   if (fs::is_regular_file(name_or_path)) return name_or_path;
+  if (fs::is_directory(name_or_path)) {
+    throw ConfigError("scenario '" + name_or_path + "' is a folder; give a YAML file or a shipped name");
+  }
   const fs::path shipped = fs::path(ScenarioDirectory()) / (name_or_path + ".yaml");
   if (fs::is_regular_file(shipped)) return shipped.string();
   std::string known;
@@ -184,15 +253,16 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   if (ratio < 1.0 || std::abs(ratio - std::round(ratio)) > 1e-9) {
     rates.Fail("physics_hz", "must be a whole multiple of control_hz");
   }
+  RequireRunFits(root, rates, s);
   ConfigSection person = root.Section("person");
   s.person = ReadPerson(person);
   RequireAboveCamera(person, "height_m", s.person.body.height_m, s.rig.mount_height_m);
   for (const ConfigSection& other : root.List("others")) s.others.push_back(ReadPerson(other));
-  s.occluders = ReadWorld(root.Section("world"), s.rig);
+  ReadWorld(root.Section("world"), &s);
   s.sensor = ReadSensor(root.Section("sensor"));
   // The tracker's latency is a property of the deployed pipeline, known as its noise is: the
   // height estimator dates each box back by it.
-  if (s.sensor.model == SensorModel::kNoisy && s.sensor.latency_s < 0.5) {
+  if (s.sensor.model != SensorModel::kIdeal && s.sensor.latency_s < 0.5) {
     s.controller.height.box_latency_s = s.sensor.latency_s;
   }
   ConfigSection metrics = root.Section("metrics");

@@ -6,6 +6,13 @@ add_test(NAME follow_sim.end_to_end
 add_test(NAME follow_compare.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_compare_test.sh
                  $<TARGET_FILE:follow_compare> ${CMAKE_CURRENT_SOURCE_DIR}/data/servo-fast.yaml)
+# The README's rendered-camera line example (20 s of rendered frames, about a minute of CPU).
+add_test(NAME follow_sim.readme_line_vision
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/readme_line_vision_test.sh $<TARGET_FILE:follow_sim>)
+# The plot scripts (Debian's python3-matplotlib) on a short run, a compare folder and a sweep.
+add_test(NAME plot_scripts.tiny_inputs
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_scripts_test.py
+                 $<TARGET_FILE_DIR:follow_sim>)
 add_test(NAME follow_tune.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_tune_test.sh
                  $<TARGET_FILE:follow_tune> ${CMAKE_CURRENT_SOURCE_DIR}/data/sweep-gains.yaml)
@@ -22,6 +29,9 @@ add_test(NAME follow_robot.links_no_simulator
 add_test(NAME follow_track_eval.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_track_eval_test.sh
                  $<TARGET_FILE_DIR:follow_track>)
+# Every program's bad invocations (exit code, first stderr line, nothing left behind): seconds.
+add_test(NAME programs.bad_invocations
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad_invocations_test.sh $<TARGET_FILE_DIR:follow_sim>)
 # The Slurm job-array templates on a one-node cluster the test starts itself (skipped, exit 77,
 # only where the daemons cannot run).
 add_test(NAME slurm.campaign

@@ -10,7 +10,24 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
   --out "$out/render" --no-plots > /dev/null || fail "could not render the input video"
 "$bin_dir/follow_robot" --input "$out/camera.avi" --robot default --dry-run --duration 5 \
   --video "$out/overlay.avi" --out "$out/robot" > "$out/robot.txt" || fail "follow_robot failed"
-for f in trace.csv frames.csv summary.json; do [ -s "$out/robot/$f" ] || fail "missing $f"; done
+for f in trace.csv frames.csv control.csv summary.json; do [ -s "$out/robot/$f" ] || fail "missing $f"; done
+# The threaded pipeline's figures: every stage's rate, capture to command, perception rate.
+python3 - "$out/robot/summary.json" "$out/robot/frames.csv" <<'PY' || fail "summary.json / frames.csv figures"
+import csv, json, sys
+s = json.load(open(sys.argv[1]))
+for stage in ("control", "capture", "perception", "bus"):
+    assert s[stage]["cycles"] > 0, stage
+assert abs(s["control"]["nominal_period_ms"] - 25.0) < 1e-9
+assert s["perception_rate_hz"] > 0 and s["frames_perceived"] > 10
+assert 0 < s["capture_to_command_ms_p50"] <= s["capture_to_command_ms_p99"]
+rows = list(csv.DictReader(open(sys.argv[2])))
+assert len(rows) == s["frames_perceived"]
+lat = [float(r["capture_to_command_ms"]) for r in rows if r["capture_to_command_ms"]]
+assert lat and all(x > 0 for x in lat)
+# capture < perception start < end < the first command using the box
+r = next(r for r in rows if r["first_command_t_s"])
+assert float(r["capture_t_s"]) <= float(r["perceive_start_t_s"]) <= float(r["perceive_end_t_s"]) <= float(r["first_command_t_s"])
+PY
 [ -s "$out/overlay.avi" ] || fail "no overlay video"
 head -1 "$out/robot/trace.csv" | grep -q "^t,u_px,v_px,v2_px,h_px" || fail "trace.csv is not the simulator's format"
 rows=$(($(wc -l < "$out/robot/trace.csv") - 1))
@@ -25,15 +42,24 @@ awk -F, 'NR > 1 && ($14 > 0.8001 || $14 < -0.8001) {bad = 1} END {exit bad}' "$o
 grep -q '"stopped_by_signal": false' "$out/robot/summary.json" || fail "summary.json"
 grep -q '"final_stop_sent": true' "$out/robot/summary.json" || fail "the final stop of a healthy run not confirmed"
 # A bus that vanishes mid-run: the final stop cannot reach it, and the program says so (exit 1).
-"$bin_dir/dxl_bus_emulator" --ids 1,2 --wheel-ids 3,4 --link "$out/dxl" --vanish-after 3 --duration 20 \
+# The emulator is killed once the run is under way (control.csv growing), not after a fixed
+# time: on a loaded host the start-up alone can take longer than any fixed time.
+"$bin_dir/dxl_bus_emulator" --ids 1,2 --wheel-ids 3,4 --link "$out/dxl" --duration 60 \
   > "$out/emulator.log" 2>&1 &
 emulator=$!
 for _ in $(seq 100); do [ -e "$out/dxl" ] && break; sleep 0.05; done
-if "$bin_dir/follow_robot" --input "$out/camera.avi" --robot default --port "$out/dxl" --duration 5 \
-  --out "$out/lost" > /dev/null 2> "$out/lost.err"; then
+"$bin_dir/follow_robot" --input "$out/camera.avi" --robot default --port "$out/dxl" --duration 5 \
+  --out "$out/lost" > /dev/null 2> "$out/lost.err" &
+lost_run=$!
+for _ in $(seq 600); do
+  [ -f "$out/lost/control.csv" ] && [ "$(wc -l < "$out/lost/control.csv")" -gt 20 ] && break
+  sleep 0.05
+done
+kill -KILL "$emulator" 2>/dev/null || true
+wait "$emulator" 2>/dev/null || true
+if wait "$lost_run"; then
   fail "follow_robot exited 0 although its final stop never reached the bus"
 fi
-kill "$emulator" 2>/dev/null || true
 grep -q "final stop did not reach the bus" "$out/lost.err" || fail "no report of the lost final stop: $(cat "$out/lost.err")"
 grep -q '"final_stop_sent": false' "$out/lost/summary.json" || fail "summary.json does not record the lost stop"
 grep -q "bring-up: head at the start pose" "$out/lost.err" || fail "no bring-up on --port: $(cat "$out/lost.err")"
@@ -42,7 +68,7 @@ grep -q "bring-up: head at the start pose" "$out/lost.err" || fail "no bring-up 
   --out "$out/interrupted" > /dev/null 2>&1 &
 robot=$!
 for _ in $(seq 400); do
-  [ -f "$out/interrupted/frames.csv" ] && [ "$(wc -l < "$out/interrupted/frames.csv")" -gt 10 ] && break
+  [ -f "$out/interrupted/control.csv" ] && [ "$(wc -l < "$out/interrupted/control.csv")" -gt 10 ] && break
   sleep 0.05
 done
 kill -INT "$robot"

@@ -69,12 +69,16 @@ TEST(MotorModel, StopsAtThePositionLimitAndCanLeaveIt) {
   o.max_position = 0.3;
   MotorModel m(o);
   m.Command(0.0, 1.0);
-  Advance(m, 0.0, 1.0, 0.001);
+  Advance(m, 0.0, 0.2, 0.001);
+  EXPECT_FALSE(m.at_hard_stop());
+  Advance(m, 0.2, 1.0, 0.001);
   EXPECT_DOUBLE_EQ(m.position(), 0.3);
   EXPECT_EQ(m.rate(), 0.0);
+  EXPECT_TRUE(m.at_hard_stop());
   m.Command(1.0, -1.0);
   Advance(m, 1.0, 1.1, 0.001);
   EXPECT_LT(m.position(), 0.3);
+  EXPECT_FALSE(m.at_hard_stop());
 }
 
 TEST(MotorModel, EncoderQuantizesThePosition) {
@@ -127,6 +131,21 @@ TEST(MotorModel, QuantizesCommandsTowardsZero) {
   m.Command(0.01, -0.37);
   m.Step(0.01, 0.01);
   EXPECT_NEAR(m.rate(), -0.3, 1e-12);
+}
+
+// Whole quanta stay whole: for the 0.229 rpm unit, k * q / q is just below k for k = 57, 59, ...
+TEST(MotorModel, AWholeNumberOfQuantaIsNotCutByOne) {
+  MotorModel::Options o;
+  o.max_rate = 100.0;
+  o.max_accel = 1e9;
+  o.time_constant_s = 0.0;
+  o.command_resolution = 0.229 * 2.0 * M_PI / 60.0;
+  for (int k = -100; k <= 100; ++k) {
+    MotorModel m(o);
+    m.Command(0.0, k * o.command_resolution);
+    m.Step(0.0, 0.01);
+    ASSERT_NEAR(m.rate(), k * o.command_resolution, 1e-12) << k;
+  }
 }
 
 }  // namespace

@@ -36,6 +36,9 @@ struct Observation {
   // FollowsPredictions() is true are given such observations.
   bool predicted = false;
   double prediction_weight = 1.0;
+  // The box's age: its image was captured this long before t_s (the encoders are at t_s).
+  // LatencyCompensatingController predicts it forward; other controllers take it as it is.
+  double age_s = 0.0;
 };
 
 struct Command {

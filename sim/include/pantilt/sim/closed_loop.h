@@ -24,15 +24,27 @@ using robot::WriteTraceCsv;
 struct Metrics {
   double settle_s = 0.0;
   int steps = 0;
-  // From the exact projections at visible steps after settle_s: what the robot achieved, not
+  // From the exact projections at in-image steps after settle_s (hidden or not: the error is
+  // defined while the person is in the image): what the robot achieved, not
   // what a noisy sensor claimed. NaN (null in summary.json) when no such step exists: a run
   // shorter than settle_s, or one that never saw the person, has no tracking error to report.
   double rms_e_u_px = std::numeric_limits<double>::quiet_NaN();
   double rms_e_v_px = std::numeric_limits<double>::quiet_NaN();
   double rms_e_h_px = std::numeric_limits<double>::quiet_NaN();  // h - H
-  double visible_fraction = std::numeric_limits<double>::quiet_NaN();  // whole run; NaN: no step
+  // Steps with `visible` (in the image and not hidden), whole run; NaN: no step.
+  double visible_fraction = std::numeric_limits<double>::quiet_NaN();
   double max_abs_alpha_rad = 0.0;
-  int limit_violations = 0;       // steps with a command or joint beyond a hard limit
+  // Steps whose command breaks a hard limit: a rate beyond its limit, a non-finite value, or a
+  // joint-limit violation.
+  int limit_violations = 0;
+  // Steps whose pan or tilt rate, held one control period from the encoder reading the
+  // controller had, ends more than one encoder tick past a joint limit (or moves a joint
+  // whose reading is not finite).
+  int joint_limit_violations = 0;
+  // Steps after whose command a joint rested on its hard stop (motor model's position limit;
+  // hardware in the loop: at or past the rig's limit). Physics, reported apart from the
+  // commands: the limit layer is meant to stop short of the stop.
+  int hard_stop_steps = 0;
   int fallback_steps = 0;
   int lost_steps = 0;
   // The lost-person time split three ways, and the re-acquisition times (lost_accounting.h).
@@ -71,6 +83,8 @@ struct RunOptions {
   // Wall-clock timing of each controller call. Off by default: timings differ run to run, and
   // the outputs of an untimed run are byte-identical for the same arguments.
   bool measure_time = false;
+  // Called after each control step with the simulated time, for a progress display.
+  std::function<void(double t_s)> on_step;
 };
 
 RunResult RunClosedLoop(const Scenario& scenario, control::Controller& controller,
