@@ -192,7 +192,14 @@ struct Loop {
   CommandLimits limits;
 };
 
-Loop MakeLoop(bool follows, const CommandLimits& limits = CommandLimits{}) {
+// The limit layer with the predict policy (the default is still the sweep).
+CommandLimits PredictLimits() {
+  CommandLimits limits;
+  limits.lost_policy = LostTargetPolicy::kPredict;
+  return limits;
+}
+
+Loop MakeLoop(bool follows, const CommandLimits& limits = PredictLimits()) {
   auto inner = std::make_unique<Recorder>(follows);
   Recorder* raw = inner.get();
   const PersonPredictorOptions o = Options();
@@ -203,7 +210,7 @@ Loop MakeLoop(bool follows, const CommandLimits& limits = CommandLimits{}) {
 Eigen::Vector2d Walker(double t) { return {2.5, -0.5 + 1.5 * t}; }
 
 TEST(PredictedSearch, PansTowardsWhereThePersonWentThenTheBaseTakesOverThenSweeps) {
-  CommandLimits limits;
+  CommandLimits limits = PredictLimits();
   limits.pan_min_rad = -0.6;
   limits.pan_max_rad = 0.6;
   Loop loop = MakeLoop(false, limits);
@@ -327,7 +334,7 @@ TEST(ReacquisitionGate, RefusesAFarBoxWithAPoorScore) {
 }
 
 TEST(PredictedSearch, WithoutAPredictorThePredictPolicySweeps) {
-  CommandLimits limits;
+  CommandLimits limits = PredictLimits();
   auto safe = std::make_unique<SafeController>(std::make_unique<Recorder>(false), limits,
                                                models::PinholeCamera{});
   const Observation seen = Seen(0.0, 3.0, -0.5, {0, 0, 0, 0, 0.1});  // right of centre

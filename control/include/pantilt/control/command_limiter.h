@@ -44,7 +44,7 @@ struct CommandLimits {
   double tilt_max_rad = 1.0;
   double control_period_s = 0.025;      // the accel limits act per period
   SaturationMode saturation = SaturationMode::kUniform;
-  LostTargetPolicy lost_policy = LostTargetPolicy::kPredict;
+  LostTargetPolicy lost_policy = LostTargetPolicy::kSweep;
   double lost_sweep_rate_radps = 0.3;   // pan rate towards where the person was last seen
   double image_margin_px = 0.0;         // a box point closer than this to a border counts as out
   // kPredict: follow the prediction this long after the last accepted box, or until its bearing
