@@ -20,6 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from plot_follow import camera_of  # noqa: E402  (the same folder: build/bin or the install's)
+
 
 def runs_by_scenario(out_dir):
     """{scenario: {controller: [seed, ...]}} in results.csv order, every seed."""
@@ -29,19 +31,6 @@ def runs_by_scenario(out_dir):
             seeds = picked.setdefault(row["scenario"], {}).setdefault(row["controller"], [])
             seeds.append(row["seed"])
     return picked
-
-
-def camera_of(summary):
-    cam = summary["camera"]
-
-    def get(*keys):
-        for k in keys:
-            if k in cam:
-                return float(cam[k])
-        raise KeyError(keys[0])
-
-    return (get("cx_px", "cx"), get("cy_px", "cy"), get("width_px", "width"),
-            get("height_px", "height"))
 
 
 def load_run(run_dir):
