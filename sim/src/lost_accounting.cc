@@ -5,19 +5,9 @@
 #include <limits>
 
 #include "pantilt/models/frames.h"
-#include "pantilt/models/person_projection.h"
 
 namespace pantilt::sim {
 namespace {
-
-bool InOcclusionWindow(const Scenario& s, double t_s) {
-  // The rendered camera's tracker sees pixels; the windows belong to the ideal and noisy models.
-  if (s.sensor.model == SensorModel::kVision) return false;
-  for (const auto& [t0, t1] : s.sensor.occlusions_s) {
-    if (t_s >= t0 && t_s <= t1) return true;
-  }
-  return false;
-}
 
 // True when no tilt inside its limits puts both the person's centre and head top in the image
 // at this ground distance (elevation angles from the camera, the lens' vertical half-angles).
@@ -37,20 +27,12 @@ bool CannotFrame(const Scenario& s, double distance_m) {
 
 StepView ViewAt(const Scenario& s, const robot::TraceRow& r, const robot::TraceRow* previous) {
   StepView v;
+  // Visibility is the simulator's (one rule for walls, occluders and occlusion windows).
+  v.in_image = r.in_image;
+  v.hidden = r.in_image && !r.visible;
   models::RigPose<double> rig{r.robot_x_m, r.robot_y_m, r.robot_theta_rad, r.alpha_rad,
                               r.beta_rad};
-  models::PersonImage<double> image;
-  v.in_image = models::ProjectPerson(s.camera, s.rig.mount_height_m, rig, r.human_x_m,
-                                     r.human_y_m, s.person.body, &image) &&
-               s.camera.Contains(image.u_px, image.v_px) &&
-               s.camera.Contains(image.head_u_px, image.v2_px);
   const Eigen::Vector3d camera_m = models::CameraCentreInWorld(rig, s.rig.mount_height_m);
-  // The occluder rule of the ideal and noisy sensors stands for "hidden" with the rendered
-  // camera too, whose tracker may keep or lose a half-hidden person.
-  v.hidden = InOcclusionWindow(s, r.t_s) ||
-             (!s.occluders.empty() &&
-              HiddenFraction(s.occluders, camera_m, {r.human_x_m, r.human_y_m},
-                             s.person.body.height_m) > kHiddenFractionNoBox);
   const double max_speed_mps = CommandLimitsFor(s).base_speed.max_rate;
   bool outruns = false;
   if (previous != nullptr && r.t_s > previous->t_s) {

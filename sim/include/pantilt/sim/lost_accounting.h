@@ -9,9 +9,9 @@
 // The three are disjoint; a step counts in at most one of them.
 //
 // Re-acquisition: an outage is a run of steps in which the person is out of the image or hidden
-// (an occlusion window of the ideal / noisy sensor, or more than kHiddenFractionNoBox of the
-// silhouette behind an occluder, whatever the sensor model). Its re-acquisition time runs from the first step after it at
-// which the person is in the image and unhidden, to the first step with an accepted box
+// (the trace's `in_image` and `visible`, set by the simulator by its one rule: walls, occluders
+// and occlusion windows; sim/README.md). Its re-acquisition time runs from the first step after
+// it at which the person is in the image and visible, to the first step with an accepted box
 // (diagnostics.target_lost false). Outages the controller never noticed (no lost step in them
 // and a box at their end) give 0 s. Back-in-view spells shorter than kMinAvailableSpell_s that
 // end in another outage are part of the outage; a longer spell without an accepted box, or one
@@ -39,8 +39,8 @@ struct LostAccounting {
 
 // Per-step geometry the accounting uses, exposed for tests.
 struct StepView {
-  bool in_image = false;      // centre and head top inside the image (exact projection)
-  bool hidden = false;        // occlusion window or occluders hide the person from the sensor
+  bool in_image = false;      // the trace's in_image: centre and head top inside the image
+  bool hidden = false;        // in the image but not visible (a wall, occluder or window)
   bool out_of_reach = false;  // see above; only meaningful while !in_image
 };
 
