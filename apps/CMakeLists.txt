@@ -15,10 +15,15 @@ target_include_directories(pantilt_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_compile_definitions(pantilt_cli PRIVATE PANTILT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(pantilt_cli PUBLIC spdlog::spdlog CLI11::CLI11 PRIVATE pantilt_warnings)
 
-add_library(pantilt_app_support STATIC plot_runner.cc run_matrix.cc variant.cc sweep_spec.cc shard.cc
+# Variant files belong to the robot layer's keys only, so follow_robot reads them too.
+add_library(pantilt_variant STATIC variant.cc)
+target_include_directories(pantilt_variant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(pantilt_variant PUBLIC pantilt::robot PRIVATE yaml-cpp pantilt_warnings)
+
+add_library(pantilt_app_support STATIC plot_runner.cc run_matrix.cc sweep_spec.cc shard.cc
             versions.cc)
 target_include_directories(pantilt_app_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(pantilt_app_support PUBLIC pantilt::sim pantilt_cli PRIVATE yaml-cpp
+target_link_libraries(pantilt_app_support PUBLIC pantilt::sim pantilt_cli pantilt_variant PRIVATE yaml-cpp
                       spdlog::spdlog PkgConfig::IPOPT Ceres::ceres pantilt_warnings)
 
 add_executable(follow_sim follow_sim.cc)
@@ -43,7 +48,7 @@ add_dependencies(follow_soak follow_sim)
 # The deployed program: the robot layer and perception, never the simulator, the renderer or the
 # emulator (its dry run starts dxl_bus_emulator and talks to it over a pty).
 add_executable(follow_robot follow_robot.cc)
-target_link_libraries(follow_robot PRIVATE pantilt::robot pantilt::perception pantilt_cli
+target_link_libraries(follow_robot PRIVATE pantilt::robot pantilt::perception pantilt_cli pantilt_variant
                       CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json pantilt_warnings)
 add_dependencies(follow_robot dxl_bus_emulator)
 

@@ -31,6 +31,7 @@
 #include <spdlog/spdlog.h>
 
 #include "cli_common.h"
+#include "variant.h"
 #include "pantilt/drivers/transport.h"
 #include "pantilt/perception/track_pipeline.h"
 #include "pantilt/perception/tracker_config.h"
@@ -54,6 +55,8 @@ struct Args {
   std::string input;
   std::string robot = "default";
   std::string controller = "servo";
+  std::string solver;        // "": the robot file's mpc.solver
+  std::string variant_file;  // "": --controller and --set only
   std::vector<std::string> overrides;
   std::string port;
   int baud_bps = 0;
@@ -433,9 +436,40 @@ void CheckInputSize(cv::VideoCapture& camera, const robot::RobotConfig& config) 
   spdlog::warn("--input: {}: every frame is scaled to the camera's size", sizes);
 }
 
+// The controller and robot keys, as follow_sim builds them: a variant file's controller and keys
+// (errors name the file), then --solver, then --set on top.
+struct ControllerChoice {
+  std::string name, variant_label;
+  std::vector<std::string> overrides;
+  robot::OverrideOrigins origins;
+};
+
+ControllerChoice ChooseController(const Args& args) {
+  ControllerChoice c{args.controller, "", {}, {}};
+  if (!args.variant_file.empty()) {
+    const apps::Variant variant = apps::ReadVariant(args.variant_file);
+    c = {variant.controller, variant.label, variant.overrides, variant.origins};
+  }
+  if (!args.solver.empty()) {
+    if (c.name != "mpc") {
+      throw std::invalid_argument("--solver picks the backend of --controller mpc; controller '" +
+                                  c.name + "' has none to pick");
+    }
+    c.overrides.push_back("mpc.solver=" + args.solver);
+    c.origins.erase("mpc.solver");
+  }
+  for (const std::string& o : args.overrides) {
+    c.overrides.push_back(o);
+    c.origins.erase(o.substr(0, o.find('=')));
+  }
+  return c;
+}
+
 int Run(const Args& args) {
-  const robot::RobotConfig config = robot::LoadRobotConfig(args.robot, args.overrides);
-  auto controller = robot::MakeController(args.controller, config);
+  const ControllerChoice choice = ChooseController(args);
+  const robot::RobotConfig config =
+      robot::LoadRobotConfig(args.robot, choice.overrides, choice.origins);
+  auto controller = robot::MakeController(choice.name, config);
   if (!args.video.empty()) apps::RequireWritableFile(args.video, "--video");
   cv::VideoCapture camera = OpenCamera(args.input);
   CheckInputSize(camera, config);
@@ -504,6 +538,8 @@ int Run(const Args& args) {
   const nlohmann::ordered_json figures = pipeline.Summary();
   nlohmann::ordered_json summary = {
       {"input", args.input}, {"robot", config.robot_source}, {"controller", controller->name()},
+      {"variant", choice.variant_label.empty() ? nlohmann::ordered_json(nullptr)
+                                               : nlohmann::ordered_json(choice.variant_label)},
       {"steps", pipeline.rows().size()}, {"control_hz", config.control_hz},
       {"latency_compensation", config.controller.latency_compensation},
       {"stopped_by_signal", g_stop.load()}, {"final_stop_sent", final_stop_sent},
@@ -539,6 +575,12 @@ int main(int argc, char** argv) {
                  "controller settings");
   app.add_option("--controller", args.controller, "servo, mpc, mpc-ipopt or mpc-ceres")
       ->check(CLI::IsMember(robot::ControllerNames()));
+  app.add_option("--solver", args.solver, "MPC backend for --controller mpc (sets mpc.solver)")
+      ->check(CLI::IsMember({"ipopt", "ceres"}));
+  app.add_option("--variant", args.variant_file,
+                 "controller variant file (controller + set: {...}), e.g. follow_tune's best.yaml; "
+                 "replaces --controller, --set still applies on top")
+      ->check(CLI::ExistingFile);
   app.add_option("--set", args.overrides, "override any robot key, e.g. rates.control_hz=30")
       ->default_str("");
   auto* port = app.add_option("--port", args.port, "serial port of the Dynamixel bus (default: bus.port)");

@@ -141,6 +141,10 @@ expect robot-video-unwritable 1 "--video /proc/x/v.avi: cannot write" "$o" -- \
   "$robot" --input none.avi --dry-run --video /proc/x/v.avi --out "$o"
 expect robot-unknown-controller 105 "^--controller: .*pid" "$o" -- \
   "$robot" --input none.avi --dry-run --controller pid --out "$o"
+expect robot-solver-with-servo 1 "--solver picks the backend of --controller mpc" "$o" -- \
+  "$robot" --input none.avi --dry-run --solver ceres --out "$o"
+expect robot-variant-unknown-key 1 "bad-key.yaml:3 \\(set\\): unknown key 'controller.servo.K9'" "$o" -- \
+  "$robot" --input none.avi --dry-run --variant "$tmp/bad-key.yaml" --out "$o"
 
 # --- the bus emulator and the perception tools ---
 expect emulator-duration-negative 105 "^--duration: must be 0 or more, got -1" - -- \
