@@ -68,6 +68,11 @@ void StandardFlags(CLI::App& app) {
   app.option_defaults()->always_capture_default();
 }
 
+CLI::Option* AddSetOption(CLI::App& app, std::vector<std::string>* overrides,
+                          const std::string& help) {
+  return app.add_option("--set", *overrides, help)->take_all()->default_str("");
+}
+
 CLI::Validator FiniteRange(double min, double max) {
   return CLI::Validator(
       [min, max](std::string& text) -> std::string {

@@ -34,6 +34,12 @@ CLI::Validator FiniteRange(double min, double max);
 CLI::Validator IntegerRange(long long min, long long max);
 CLI::Validator SeedValue();        // 0 .. kMaxSeed, digits only
 
+// --set KEY=VALUE, repeatable, several values after one --set: scenario (or robot) overrides.
+// The loader applies and checks them, and its errors name the override as "(--set)"; the option
+// is the same in every program that has it.
+CLI::Option* AddSetOption(CLI::App& app, std::vector<std::string>* overrides,
+                          const std::string& help);
+
 // Seeds are unsigned 64-bit in the simulator; the command lines stop at 2^63 - 1 so that a
 // seed never wraps when a program adds a run index to it.
 constexpr std::uint64_t kMaxSeed = 9223372036854775807ull;

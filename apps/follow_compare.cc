@@ -59,7 +59,8 @@ constexpr Column kColumns[] = {
     {"no_box_in_view_fraction", "no box, in view", false},
     {"out_of_image_fraction", "out of image", false},
     {"out_of_reach_fraction", "out of reach", false},
-    {kPooledReacquireMedian, "re-acq p50 [s]", false}};
+    {kPooledReacquireMedian, "re-acq p50 [s]", false},
+    {"refused_boxes", "refused boxes", false}};
 
 std::string Format(double x) {
   if (!std::isfinite(x)) return "n/a";

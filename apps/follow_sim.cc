@@ -222,9 +222,8 @@ int main(int argc, char** argv) {
       ->default_str("");
   app.add_option("--seed", args.seed, "random seed (default: the scenario's)")
       ->check(pantilt::apps::SeedValue());
-  app.add_option("--set", args.overrides, "override any scenario key, e.g. person.height_m=1.5")
-      ->take_all()
-      ->default_str("");
+  pantilt::apps::AddSetOption(app, &args.overrides,
+                              "override any scenario key, e.g. person.height_m=1.5");
   app.add_option("--variant", args.variant_file,
                  "controller variant file (controller + set: {...}), e.g. follow_tune's best.yaml; "
                  "replaces --controller, --set still applies on top")

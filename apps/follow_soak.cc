@@ -43,6 +43,9 @@ struct Args {
   std::string out_dir;
   std::string shard = "0/1";
   std::string merge;
+  // --set: applied by follow_sim on top of every generated scenario (and to the control rates
+  // the table uses); part of each run's identity, so a resumed soak with other overrides reruns.
+  std::vector<std::string> overrides;
   bool no_progress = false;
 };
 
@@ -50,7 +53,7 @@ constexpr const char* kHeader =
     "scenario_seed,controller,exit_code,timed_out,steps,limit_violations,fallback_steps,"
     "lost_steps,visible_fraction,rms_e_u_px,joint_limit_violations,hard_stop_steps,"
     "no_box_in_view_steps,out_of_image_steps,out_of_reach_steps,reacquire_missed,"
-    "reacquire_times_s";
+    "refused_boxes,reacquire_times_s";
 // The summary metrics soak.csv keeps, in its column order. The last is summary.json's list of
 // re-acquisition times, its numbers joined by ';' (empty: none).
 constexpr const char* kMetrics[] = {"limit_violations",     "fallback_steps",
@@ -58,7 +61,8 @@ constexpr const char* kMetrics[] = {"limit_violations",     "fallback_steps",
                                     "rms_e_u_px",           "joint_limit_violations",
                                     "hard_stop_steps",      "no_box_in_view_steps",
                                     "out_of_image_steps",   "out_of_reach_steps",
-                                    "reacquire_missed",     "reacquire_times_s"};
+                                    "reacquire_missed",     "refused_boxes",
+                                    "reacquire_times_s"};
 constexpr const char* kReacquireTimes = "reacquire_times_s";
 constexpr std::size_t kMetricCount = std::size(kMetrics);
 
@@ -136,7 +140,8 @@ struct Totals {
       hangs = 0, fallbacks = 0;
   double lost_s = 0.0;
   // Step counts of the three-way split (sim/include/pantilt/sim/lost_accounting.h).
-  long lost_steps = 0, no_box_in_view = 0, out_of_image = 0, out_of_reach = 0, missed = 0;
+  long lost_steps = 0, no_box_in_view = 0, out_of_image = 0, out_of_reach = 0, missed = 0,
+       refused = 0;
   std::vector<double> reacquire_s;
   std::vector<const Row*> rows;
 };
@@ -161,29 +166,62 @@ std::string Quantile(std::vector<double> v, double p) {
   return s.str();
 }
 
+sim::Scenario SoakScenario(const Args& args, std::uint64_t seed) {
+  sim::Scenario scenario = sim::GenerateScenario(seed);
+  if (args.duration_s > 0.0) scenario.duration_s = args.duration_s;
+  return scenario;
+}
+
+std::string ScenarioFileName(std::uint64_t seed) { return "seed" + std::to_string(seed) + ".yaml"; }
+
+// The scenario a run of `seed` simulates: the generated one as written to scenarios/, read back
+// with --set on top, as follow_sim reads it. A wrong override throws, naming "seedN.yaml (--set)".
+sim::Scenario RunScenario(const Args& args, std::uint64_t seed) {
+  const std::string name = ScenarioFileName(seed);
+  return sim::ParseScenario(
+      sim::ConfigSection::LoadString(sim::ScenarioYaml(SoakScenario(args, seed)), name,
+                                     args.overrides),
+      name);
+}
+
 // Every seed's control rate, which turns lost steps into seconds (the generator is seeded, so a
-// merge finds the same rates as the runs had).
+// merge finds the same rates as the runs had; --set may change them).
 class ControlRates {
  public:
+  explicit ControlRates(const Args& args) : args_(args) {}
   double Of(std::uint64_t seed) {
     auto it = hz_.find(seed);
-    if (it == hz_.end()) it = hz_.emplace(seed, sim::GenerateScenario(seed).control_hz).first;
+    if (it == hz_.end()) it = hz_.emplace(seed, RunScenario(args_, seed).control_hz).first;
     return it->second;
   }
 
  private:
+  const Args& args_;
   std::map<std::uint64_t, double> hz_;
 };
 
-// Runs as printed from the soak's folder: the program by its full path (a soak's folder and a
-// merged one print the same, so the paths inside stay relative).
-std::string Replay(const Row& r) {
-  return (fs::path(apps::ExecutableDirectory()) / "follow_sim").string() +
-         " --scenario scenarios/seed" + std::to_string(r.scenario_seed) + ".yaml --controller " +
-         r.controller + " --out runs/replay";
+// One word of a shell command: as it is when it needs no quoting, else in single quotes.
+std::string ShellWord(const std::string& word) {
+  const bool plain = !word.empty() && word.find_first_not_of(
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.,=+-/:") == std::string::npos;
+  if (plain) return word;
+  std::string quoted = "'";
+  for (char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return quoted + "'";
 }
 
-std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
+// Runs as printed from the soak's folder: the program by its full path (a soak's folder and a
+// merged one print the same, so the paths inside stay relative), with the soak's --set.
+std::string Replay(const Row& r, const std::vector<std::string>& overrides) {
+  std::string command = (fs::path(apps::ExecutableDirectory()) / "follow_sim").string() +
+                        " --scenario scenarios/" + ScenarioFileName(r.scenario_seed) +
+                        " --controller " + r.controller;
+  for (const auto& o : overrides) command += " --set " + ShellWord(o);
+  return command + " --out runs/replay";
+}
+
+std::string Table(const std::vector<Row>& rows, ControlRates& rates,
+                  const std::vector<std::string>& overrides) {
   std::map<std::string, Totals> totals;
   auto lost_s = [&](const Row& r) {
     return r.finished ? MetricValue(r, "lost_steps") / rates.Of(r.scenario_seed) : 0.0;
@@ -209,10 +247,16 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     t.out_of_image += static_cast<long>(MetricValue(r, "out_of_image_steps"));
     t.out_of_reach += static_cast<long>(MetricValue(r, "out_of_reach_steps"));
     t.missed += static_cast<long>(MetricValue(r, "reacquire_missed"));
+    t.refused += static_cast<long>(MetricValue(r, "refused_boxes"));
     const std::vector<double> times = ReacquireTimes(r);
     t.reacquire_s.insert(t.reacquire_s.end(), times.begin(), times.end());
   }
   std::ostringstream md;
+  if (!overrides.empty()) {
+    md << "Every run with";
+    for (const auto& o : overrides) md << " `--set " << o << "`";
+    md << ".\n\n";
+  }
   // Joint-limit steps are part of the breaches; hard-stop steps are physics, counted apart.
   md << "| controller | runs | steps | invariant breaches | of them joint-limit | hard-stop steps "
         "| crashes | hangs | fallbacks | lost-person time [s] |\n"
@@ -223,16 +267,17 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
   }
   md << "\nLost-person time split three ways (share of the finished runs' steps; "
         "sim/README.md, *Lost time and re-acquisition*), and the re-acquisition times over all "
-        "outages of all runs:\n\n"
+        "outages of all runs, and the returning boxes the re-acquisition gate refused (far "
+        "from the prediction, poor appearance score):\n\n"
         "| controller | lost | no box, person in view | person out of image | person out of "
-        "reach | re-acquisitions | median [s] | p90 [s] | max [s] | missed |\n"
-        "|---|---|---|---|---|---|---|---|---|---|\n";
+        "reach | re-acquisitions | median [s] | p90 [s] | max [s] | missed | refused boxes |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [name, t] : totals) {
     md << "| " << name << " | " << Percent(t.lost_steps, t.steps) << " | "
        << Percent(t.no_box_in_view, t.steps) << " | " << Percent(t.out_of_image, t.steps) << " | "
        << Percent(t.out_of_reach, t.steps) << " | " << t.reacquire_s.size() << " | "
        << Quantile(t.reacquire_s, 0.5) << " | " << Quantile(t.reacquire_s, 0.9) << " | "
-       << Quantile(t.reacquire_s, 1.0) << " | " << t.missed << " |\n";
+       << Quantile(t.reacquire_s, 1.0) << " | " << t.missed << " | " << t.refused << " |\n";
   }
   md << "\nWorst cases (most lost-person time; breaches and failures first; run each replay "
         "command in the soak's folder):\n\n";
@@ -249,7 +294,7 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates) {
     for (std::size_t i = 0; i < std::min<std::size_t>(3, worst.size()); ++i) {
       const Row& r = *worst[i];
       md << "- " << name << ", seed " << r.scenario_seed << ": lost " << lost_s(r) << " s"
-         << (r.finished ? "" : " (did not finish)") << "; replay: `" << Replay(r) << "`\n";
+         << (r.finished ? "" : " (did not finish)") << "; replay: `" << Replay(r, overrides) << "`\n";
     }
   }
   return md.str();
@@ -272,15 +317,9 @@ Plan MakePlan(const Args& args) {
   return p;
 }
 
-sim::Scenario SoakScenario(const Args& args, std::uint64_t seed) {
-  sim::Scenario scenario = sim::GenerateScenario(seed);
-  if (args.duration_s > 0.0) scenario.duration_s = args.duration_s;
-  return scenario;
-}
-
 fs::path WriteScenario(const Args& args, std::uint64_t seed, std::string* yaml) {
   *yaml = sim::ScenarioYaml(SoakScenario(args, seed));
-  fs::path file = fs::path(args.out_dir) / "scenarios" / ("seed" + std::to_string(seed) + ".yaml");
+  fs::path file = fs::path(args.out_dir) / "scenarios" / ScenarioFileName(seed);
   std::ofstream out(file);
   out << *yaml;
   if (!out.flush()) throw std::runtime_error("cannot write " + file.string());
@@ -353,9 +392,10 @@ std::vector<Row> RunShard(const Args& args, const Plan& plan, const apps::Shard&
       run.row.scenario_seed = seed;
       run.row.controller = controller;
       run.run_dir = out / "runs" / ("seed" + std::to_string(seed)) / controller;
-      run.identity = {{"argv", {"--scenario", file.string(), "--controller", controller, "--out",
-                                run.run_dir.string(), "--no-plots"}},
-                      {"scenario", yaml}};
+      std::vector<std::string> argv = {"--scenario", file.string(), "--controller", controller};
+      for (const auto& o : args.overrides) argv.insert(argv.end(), {"--set", o});
+      argv.insert(argv.end(), {"--out", run.run_dir.string(), "--no-plots"});
+      run.identity = {{"argv", argv}, {"scenario", yaml}};
       runs.push_back(run);
     }
   }
@@ -473,6 +513,11 @@ int Run(const Args& args) {
     const std::string yaml = sim::ScenarioYaml(SoakScenario(args, plan.seeds.front()));
     sim::ParseScenario(sim::ConfigSection::LoadString(yaml, "--duration", {}), "--duration");
   }
+  // A wrong --set fails here, naming the key and "(--set)", instead of in every run. Each seed
+  // is checked: an override can fit one generated scenario and not another.
+  if (!args.overrides.empty()) {
+    for (std::uint64_t seed : plan.seeds) RunScenario(args, seed);
+  }
   if (!args.merge.empty() && shard.count != 1) {
     throw std::runtime_error("--merge and --shard exclude each other");
   }
@@ -483,8 +528,8 @@ int Run(const Args& args) {
   for (const Row& r : rows) csv += CsvLine(r) + "\n";
   const fs::path out(args.out_dir);
   WriteText(out / "soak.csv", csv);
-  ControlRates rates;
-  const std::string table = Table(rows, rates);
+  ControlRates rates(args);
+  const std::string table = Table(rows, rates, args.overrides);
   WriteText(out / "soak.md", table);
   std::cout << table;
   for (const Row& r : rows) {
@@ -519,6 +564,9 @@ int main(int argc, char** argv) {
   app.add_option("--merge", args.merge,
                  "comma-separated soak.csv files, one per shard, to merge into --out (give the "
                  "shards' --runs, --seed, --controllers and --duration)");
+  apps::AddSetOption(app, &args.overrides,
+                     "override any scenario key in every run, e.g. "
+                     "controller.lost_target.policy=predict (give the same to --merge)");
   app.add_flag("--no-progress", args.no_progress, "no progress bar");
   CLI11_PARSE(app, argc, argv);
   return pantilt::apps::ReportErrors([&] { return Run(args); });

@@ -176,6 +176,14 @@ bool SafeController::AcceptBox(const Observation& obs) {
   return true;
 }
 
+bool SafeController::SetHeightConstraint(const models::HeightConstraint& h) {
+  const bool taken = inner_->SetHeightConstraint(h);
+  // The prediction's distance, its points and the search's tilt use the height the controller
+  // uses, not the prior (a tall walker predicted at the prior's distance is looked for too far).
+  if (taken && predictor_) predictor_->SetHeightConstraint(h);
+  return taken;
+}
+
 Command SafeController::Compute(const Observation& obs) {
   Command wanted;
   bool usable =
@@ -249,7 +257,6 @@ bool SafeController::SearchActive() const {
 // head would be above the image. The rate, acceleration and position limits come after.
 Command SafeController::SearchCommand(const Observation& obs) const {
   const estimation::PersonPrediction& p = predictor_->prediction();
-  const estimation::PersonPredictorOptions& o = predictor_->options();
   Command cmd;
   const double lo = limits_.pan_min_rad + limits_.search_pan_margin_rad;
   const double hi = limits_.pan_max_rad - limits_.search_pan_margin_rad;
@@ -260,8 +267,8 @@ Command SafeController::SearchCommand(const Observation& obs) const {
   // Turning the base counter-clockwise lowers the bearing relative to it.
   cmd.omega_r_radps = limits_.search_yaw_gain_per_s * (p.bearing_rad - pan_aim);
   const double d = std::max(p.distance_m, 0.1);
-  const double centre = std::atan2(o.body.centre_height_m() - o.mount_height_m, d);
-  const double head = std::atan2(o.body.head_height_m() - o.mount_height_m, d);
+  const double centre = std::atan2(predictor_->centre_above_camera_m(), d);
+  const double head = std::atan2(predictor_->head_above_camera_m(), d);
   const double image_top = std::atan(camera_.cy_px / camera_.fy_px);
   const double tilt_aim = std::clamp(std::max(centre, head - 0.9 * image_top),
                                      limits_.tilt_min_rad, limits_.tilt_max_rad);

@@ -150,6 +150,7 @@ void LostMetricsJson(const Metrics& m, nlohmann::ordered_json* metrics) {
   j["out_of_reach_fraction"] = share(m.out_of_reach_steps);
   j["reacquisitions"] = m.reacquire_s.size();
   j["reacquire_missed"] = m.reacquire_missed;
+  j["refused_boxes"] = m.refused_boxes;
   j["reacquire_s_median"] = time(Median(m.reacquire_s));
   j["reacquire_s_max"] =
       time(m.reacquire_s.empty() ? std::nan("")
@@ -197,6 +198,7 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
   m.out_of_reach_steps = lost.out_of_reach_steps;
   m.reacquire_s = lost.reacquire_s;
   m.reacquire_missed = lost.reacquire_missed;
+  m.refused_boxes = lost.refused_boxes;
   if (!rows.empty()) {
     m.visible_fraction = static_cast<double>(visible) / static_cast<double>(rows.size());
     m.control_effort = effort / static_cast<double>(rows.size());

@@ -58,6 +58,7 @@ LostAccounting AccountLostTime(const Scenario& s, const std::vector<robot::Trace
     const StepView v = ViewAt(s, r, i > 0 ? &rows[i - 1] : nullptr);
     const bool lost = r.diagnostics.target_lost;
     a.lost_steps += lost ? 1 : 0;
+    a.refused_boxes += r.diagnostics.box_refused ? 1 : 0;
     if (v.in_image) {
       a.no_box_in_view_steps += lost ? 1 : 0;
     } else if (v.out_of_reach) {

@@ -58,3 +58,26 @@ rc=0
 [ "$rc" -eq 1 ] && grep -q "is not part of this soak" "$out/other.log" \
   || fail "shards of another soak were not refused: $(cat "$out/other.log")"
 echo "follow_soak: shards merge byte-identical, a killed shard resumes, a missing shard is named"
+
+# --set reaches every run (the summaries say so), the table and the replay commands carry it, a
+# resumed soak with other overrides reruns, and a wrong key fails before any run, naming it.
+set_soak=(--runs 2 --duration 2 --controllers servo --no-progress --seed 3000)
+"$soak" "${set_soak[@]}" --set controller.lost_target.policy=predict --out "$out/set" \
+  > "$out/set.md" 2>&1 || fail "soak with --set failed: $(cat "$out/set.md")"
+grep -q '^Every run with `--set controller.lost_target.policy=predict`' "$out/set/soak.md" \
+  || fail "soak.md does not name the override: $(head -3 "$out/set/soak.md")"
+grep -q '"lost_policy": 2' "$out/set/runs/seed3000/servo/summary.json" \
+  || fail "the run did not get the predict policy"
+replay="$(grep -m1 -o "replay: \`[^\`]*" "$out/set/soak.md" | sed 's/^replay: `//')"
+case "$replay" in *"--set controller.lost_target.policy=predict --out"*) ;; *) fail "replay lacks --set: $replay" ;; esac
+"$soak" "${set_soak[@]}" --set controller.lost_target.policy=hold --out "$out/set" \
+  > /dev/null 2> "$out/set-hold.log" || fail "soak with another --set failed"
+grep -q "2 to run" "$out/set-hold.log" || fail "other overrides did not rerun: $(cat "$out/set-hold.log")"
+grep -q '"lost_policy": 0' "$out/set/runs/seed3000/servo/summary.json" || fail "the rerun kept the old policy"
+rc=0
+"$soak" "${set_soak[@]}" --set controller.lost_target.polcy=predict --out "$out/badset" \
+  > /dev/null 2> "$out/badset.log" || rc=$?
+[ "$rc" -eq 1 ] && grep -q "seed3000.yaml (--set): unknown key 'controller.lost_target.polcy'" "$out/badset.log" \
+  || fail "a wrong --set was not refused by name (rc $rc): $(cat "$out/badset.log")"
+[ ! -e "$out/badset" ] || fail "a refused --set left an output folder"
+echo "follow_soak: --set reaches every run, the table and the replays; a wrong key is named"

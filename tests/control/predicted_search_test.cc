@@ -165,6 +165,70 @@ TEST(PersonPredictor, ProjectMatchesTheCameraInViewAndClampsBehindIt) {
   EXPECT_LT(left.v2_px, left.v_px);
 }
 
+// A box is measured at the pose its image was captured from: 0.1 s before the encoders, with
+// the pan turning at 1.2 rad/s and the base driving and turning, the box seen then gives the
+// person where they stand (at the current pose it would be 0.12 rad off).
+TEST(PersonPredictor, MeasuresABoxAtThePoseItWasCapturedFrom) {
+  PersonPredictor p(Options());
+  const models::RigPose<double> then{0.3, -0.1, 0.2, 0.1, 0.0};  // tilt 0: exact (above)
+  Observation obs = Seen(1.0, 3.0, 0.8, then);
+  ASSERT_TRUE(obs.valid);
+  const double age = 0.1, pan_rate = 1.2, yaw_rate = -0.5, speed = 0.6;
+  obs.age_s = age;
+  obs.alpha_rate_radps = pan_rate;
+  obs.alpha_rad = then.alpha_rad + pan_rate * age;
+  obs.base_yaw_rate_radps = yaw_rate;
+  obs.odom_theta_rad = then.theta_rad + yaw_rate * age;
+  obs.base_speed_mps = speed;
+  const double mid = then.theta_rad + 0.5 * yaw_rate * age;
+  obs.odom_x_m = then.x_m + speed * std::cos(mid) * age;
+  obs.odom_y_m = then.y_m + speed * std::sin(mid) * age;
+  Eigen::Vector2d z;
+  Eigen::Matrix2d cov;
+  ASSERT_TRUE(p.Measure(obs, &z, &cov));
+  EXPECT_NEAR(z.x(), 3.0, 1e-6);
+  EXPECT_NEAR(z.y(), 0.8, 1e-6);
+  obs.age_s = 0.0;  // taken as seen now: off by the pan's and the base's turn
+  ASSERT_TRUE(p.Measure(obs, &z, &cov));
+  EXPECT_GT((z - Eigen::Vector2d(3.0, 0.8)).norm(), 0.15);
+}
+
+// A 1.95 m walker seen with the 1.8 m prior: one box puts them 8 % too close (the distance
+// scales with the height between the two tracked points). With the height the controller
+// applies (the estimate, once confident) the distance is exact, and so are the predicted points.
+TEST(PersonPredictor, TakesTheAppliedHeightForTheDistance) {
+  PersonPredictorOptions tall = Options();
+  tall.body.height_m = 1.95;
+  const models::RigPose<double> rig{0.0, 0.0, 0.0, 0.0, 0.0};
+  const Observation seen = Seen(0.0, 4.0, 0.0, rig, tall);
+  ASSERT_TRUE(seen.valid);
+  PersonPredictor p(Options());
+  Eigen::Vector2d z;
+  Eigen::Matrix2d cov;
+  ASSERT_TRUE(p.Measure(seen, &z, &cov));
+  EXPECT_NEAR(z.x(), 4.0 * (1.8 - 0.9) / (1.95 - 0.975), 1e-9);
+  const models::HeightConstraint applied =
+      models::HeightConstraint::FromBody(tall.body, tall.mount_height_m);
+  ASSERT_TRUE(p.SetHeightConstraint(applied));
+  EXPECT_NEAR(p.centre_above_camera_m(), 0.975 - 0.7, 1e-12);
+  EXPECT_NEAR(p.head_above_camera_m(), 1.95 - 0.7, 1e-12);
+  ASSERT_TRUE(p.Measure(seen, &z, &cov));
+  EXPECT_NEAR(z.x(), 4.0, 1e-9);
+  EXPECT_NEAR(z.y(), 0.0, 1e-9);
+  p.Predict(seen);
+  ASSERT_TRUE(p.Correct(seen));
+  EXPECT_NEAR(p.prediction().distance_m, 4.0, 1e-9);
+  const auto img = p.Project(seen, 1.3);
+  EXPECT_NEAR(img.v_px, seen.v_px, 1e-6);
+  EXPECT_NEAR(img.v2_px, seen.v2_px, 1e-6);
+  // Invalid constraints change nothing: a negative lambda, a head below the centre.
+  EXPECT_FALSE(p.SetHeightConstraint(models::HeightConstraint{-1.0, 0.5}));
+  EXPECT_FALSE(p.SetHeightConstraint(models::HeightConstraint{1.0, 2.0}));
+  EXPECT_NEAR(p.head_above_camera_m(), 1.95 - 0.7, 1e-12);
+  p.Reset();  // kept, as the controllers keep theirs
+  EXPECT_NEAR(p.head_above_camera_m(), 1.95 - 0.7, 1e-12);
+}
+
 // An inner controller that records what it is given and commands nothing.
 class Recorder final : public Controller {
  public:
@@ -181,6 +245,8 @@ class Recorder final : public Controller {
   ParameterList Parameters() const override { return {}; }
   Diagnostics diagnostics() const override { return {}; }
   bool FollowsPredictions() const override { return follows_; }
+  bool SetHeightConstraint(const models::HeightConstraint&) override { return takes_height; }
+  bool takes_height = true;
 
  private:
   bool follows_;
@@ -331,6 +397,28 @@ TEST(ReacquisitionGate, RefusesAFarBoxWithAPoorScore) {
   loop.safe->Compute(bystander);
   EXPECT_FALSE(loop.safe->diagnostics().target_lost);
   EXPECT_EQ(loop.safe->refused_boxes(), 1);
+}
+
+// The height the controller takes reaches the predictor (the estimators call the limit layer,
+// which hands it on); one the controller refuses does not.
+TEST(PredictedSearch, ThePredictorUsesTheHeightTheControllerTook) {
+  Loop loop = MakeLoop(false);
+  models::PersonBody tall{1.95};
+  const auto height = models::HeightConstraint::FromBody(tall, Options().mount_height_m);
+  loop.inner->takes_height = false;
+  EXPECT_FALSE(loop.safe->SetHeightConstraint(height));
+  EXPECT_NEAR(loop.safe->predictor()->head_above_camera_m(), 1.8 - 0.7, 1e-12);
+  loop.inner->takes_height = true;
+  EXPECT_TRUE(loop.safe->SetHeightConstraint(height));
+  EXPECT_NEAR(loop.safe->predictor()->head_above_camera_m(), 1.95 - 0.7, 1e-12);
+  // A box of the walker now gives their true distance.
+  const models::RigPose<double> rig{0.0, 0.0, 0.0, 0.0, 0.2};
+  PersonPredictorOptions o = Options();
+  o.body = tall;
+  const Observation seen = Seen(0.0, 2.5, 0.0, rig, o);
+  ASSERT_TRUE(seen.valid);
+  loop.safe->Compute(seen);
+  EXPECT_NEAR(loop.safe->predictor()->prediction().distance_m, 2.5, 1e-6);
 }
 
 TEST(PredictedSearch, WithoutAPredictorThePredictPolicySweeps) {

@@ -16,6 +16,27 @@ models::RigPose<double> PoseOf(const Observation& obs) {
   return {obs.odom_x_m, obs.odom_y_m, obs.odom_theta_rad, obs.alpha_rad, obs.beta_rad};
 }
 
+// The pose the box's image was captured from: age_s before the encoders and odometry, dead-
+// reckoned back with the measured rates (a box 0.1 s old seen through a pan turning at 1 rad/s
+// is otherwise put 0.1 rad off, and the walker's velocity with it).
+models::RigPose<double> CapturePoseOf(const Observation& obs) {
+  models::RigPose<double> rig = PoseOf(obs);
+  const double age = obs.age_s;
+  if (!(age > 0.0) || !std::isfinite(age)) return rig;
+  auto back = [age](double value, double rate) {
+    return std::isfinite(rate) ? value - rate * age : value;
+  };
+  rig.alpha_rad = back(obs.alpha_rad, obs.alpha_rate_radps);
+  rig.beta_rad = back(obs.beta_rad, obs.beta_rate_radps);
+  rig.theta_rad = back(obs.odom_theta_rad, obs.base_yaw_rate_radps);
+  const double mid_theta = 0.5 * (rig.theta_rad + obs.odom_theta_rad);
+  if (std::isfinite(obs.base_speed_mps)) {
+    rig.x_m = obs.odom_x_m - obs.base_speed_mps * std::cos(mid_theta) * age;
+    rig.y_m = obs.odom_y_m - obs.base_speed_mps * std::sin(mid_theta) * age;
+  }
+  return rig;
+}
+
 // The ray through pixel (u, v) in the odometry frame.
 Eigen::Vector3d Ray(const models::PinholeCamera& cam, const models::RigPose<double>& rig,
                     double u_px, double v_px) {
@@ -54,9 +75,20 @@ bool PersonPredictorOptions::IsValid(std::string* error) const {
   return true;
 }
 
-PersonPredictor::PersonPredictor(const PersonPredictorOptions& options) : options_(options) {
+PersonPredictor::PersonPredictor(const PersonPredictorOptions& options)
+    : options_(options),
+      centre_above_camera_m_(options.body.centre_height_m() - options.mount_height_m),
+      head_above_camera_m_(options.body.head_height_m() - options.mount_height_m) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument("person predictor: " + error);
+}
+
+bool PersonPredictor::SetHeightConstraint(const models::HeightConstraint& height) {
+  // The head must be above the centre, or no distance comes from the two rays.
+  if (!height.IsValid(nullptr) || !(height.lambda2_per_m < height.lambda1_per_m)) return false;
+  centre_above_camera_m_ = 1.0 / height.lambda1_per_m;
+  head_above_camera_m_ = 1.0 / height.lambda2_per_m;
+  return true;
 }
 
 void PersonPredictor::Reset() {
@@ -69,7 +101,7 @@ void PersonPredictor::Reset() {
 bool PersonPredictor::Measure(const Observation& obs, Eigen::Vector2d* position_m,
                               Eigen::Matrix2d* cov_m2) const {
   if (!obs.valid || !Finite(obs) || !(obs.v2_px < obs.v_px)) return false;
-  const models::RigPose<double> rig = PoseOf(obs);
+  const models::RigPose<double> rig = CapturePoseOf(obs);
   const Eigen::Vector3d centre = Ray(options_.camera, rig, obs.u_px, obs.v_px);
   const Eigen::Vector3d head = Ray(options_.camera, rig, obs.u_px, obs.v2_px);
   const double centre_h = centre.head<2>().norm(), head_h = head.head<2>().norm();
@@ -80,10 +112,9 @@ bool PersonPredictor::Measure(const Observation& obs, Eigen::Vector2d* position_
   }
   // Both points stand at the same ground distance d: their heights above the camera differ by
   // d (tan_head - tan_centre) = head - centre height.
-  const double d = (options_.body.head_height_m() - options_.body.centre_height_m()) /
-                   (tan_head - tan_centre);
+  const double d = (head_above_camera_m_ - centre_above_camera_m_) / (tan_head - tan_centre);
   const Eigen::Vector2d dir = centre.head<2>() / centre_h;
-  *position_m = Eigen::Vector2d(obs.odom_x_m, obs.odom_y_m) + d * dir;
+  *position_m = Eigen::Vector2d(rig.x_m, rig.y_m) + d * dir;
   const Eigen::Vector2d side(-dir.y(), dir.x());
   const double range_std = options_.range_relative_std * d;
   const double side_std = options_.bearing_std_rad * d;
@@ -175,16 +206,15 @@ PredictedImage PersonPredictor::Project(const Observation& obs, double max_off_a
   PredictedImage out;
   const models::RigPose<double> rig = PoseOf(obs);
   const auto& cam = options_.camera;
-  const Eigen::Vector3d centre_w(x_(0), x_(1), options_.body.centre_height_m());
-  const Eigen::Vector3d head_w(x_(0), x_(1), options_.body.head_height_m());
+  const Eigen::Vector3d centre_w(x_(0), x_(1), options_.mount_height_m + centre_above_camera_m_);
+  const Eigen::Vector3d head_w(x_(0), x_(1), options_.mount_height_m + head_above_camera_m_);
   Eigen::Vector3d c = models::WorldToCamera(rig, options_.mount_height_m, centre_w);
   const Eigen::Vector3d h = models::WorldToCamera(rig, options_.mount_height_m, head_w);
   const double lateral = c.head<2>().norm();
   const double off_axis = std::atan2(lateral, c.z());
   // The person's image height at their distance, for the head top of a clamped point.
   const double depth = std::max(c.norm(), 1e-3);
-  const double height_px =
-      cam.fy_px * (options_.body.head_height_m() - options_.body.centre_height_m()) / depth;
+  const double height_px = cam.fy_px * (head_above_camera_m_ - centre_above_camera_m_) / depth;
   if (off_axis > max_off_axis_rad) {
     // Straight behind, any side will do: turn left (counter-clockwise, image left).
     const Eigen::Vector2d side = lateral > 1e-9 ? Eigen::Vector2d(c.head<2>() / lateral)

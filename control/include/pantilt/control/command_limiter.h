@@ -116,9 +116,8 @@ class SafeController final : public Controller {
   ParameterList Parameters() const override;
   Diagnostics diagnostics() const override { return diagnostics_; }
   bool SetImageDrift(const std::array<double, 3>& d) override { return inner_->SetImageDrift(d); }
-  bool SetHeightConstraint(const models::HeightConstraint& h) override {
-    return inner_->SetHeightConstraint(h);
-  }
+  // The inner controller's, and the predictor's too when the controller took it.
+  bool SetHeightConstraint(const models::HeightConstraint& h) override;
 
   const CommandLimits& limits() const { return limits_; }
   // Boxes refused since Reset (far from the prediction, poor score).

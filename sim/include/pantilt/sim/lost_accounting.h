@@ -16,6 +16,9 @@
 // and a box at their end) give 0 s. Back-in-view spells shorter than kMinAvailableSpell_s that
 // end in another outage are part of the outage; a longer spell without an accepted box, or one
 // cut off by the end of the run, counts as missed.
+//
+// Refused boxes: steps at which the limit layer refused a returning box, far from the
+// prediction with a poor appearance score (diagnostics.box_refused; control/README.md).
 #pragma once
 
 #include <vector>
@@ -35,6 +38,7 @@ struct LostAccounting {
   int out_of_reach_steps = 0;
   std::vector<double> reacquire_s;  // one per outage that ended and was re-acquired, in order
   int reacquire_missed = 0;         // back in view, never re-acquired (see above)
+  int refused_boxes = 0;            // diagnostics.box_refused
 };
 
 // Per-step geometry the accounting uses, exposed for tests.

@@ -2,7 +2,8 @@
 // person's ground position in the odometry frame (the frame the wheel odometry dead-reckons,
 // start pose at its origin). Each accepted box gives a position: the bearing of the centre
 // point's ray, the distance from the angle between the centre and head-top rays and the
-// assumed height (the paper's height constraint). Without a box the filter keeps predicting
+// person's height (the paper's height constraint: the assumed height, or the estimated one
+// once the controller applies it, SetHeightConstraint). Without a box the filter keeps predicting
 // from the last velocity, and the robot's own motion (odometry, joint encoders) turns that into
 // a bearing and distance from the camera, with an uncertainty that grows with time.
 //
@@ -24,7 +25,8 @@ namespace pantilt::control::estimation {
 struct PersonPredictorOptions {
   models::PinholeCamera camera;
   double mount_height_m = 0.7;
-  models::PersonBody body;  // the assumed person (controller.assumed_person_height_m)
+  models::PersonBody body;  // the assumed person (controller.assumed_person_height_m) until
+                            // SetHeightConstraint
   double bearing_std_rad = 0.05;     // of the centre ray from one box (latency, lag, noise)
   double range_relative_std = 0.3;   // of the distance from one box, per metre (height unknown)
   // White acceleration noise of the walker, m/s^2 (the constant-velocity model's process noise).
@@ -78,6 +80,13 @@ class PersonPredictor final {
   // Takes obs's box as the person (call after Predict at the same time); false when unusable.
   bool Correct(const Observation& obs);
   PredictedImage Project(const Observation& obs, double max_off_axis_rad) const;
+  // The height the controller now uses (the estimated one, once confident): later boxes are
+  // measured, and the predicted points drawn, with it. Kept through Reset, as the controllers
+  // keep theirs. False (and nothing changes) for an invalid constraint.
+  bool SetHeightConstraint(const models::HeightConstraint& height);
+  // Heights of the centre and head-top points above the optical centre (1 / lambda1, 1 / lambda2).
+  double centre_above_camera_m() const { return centre_above_camera_m_; }
+  double head_above_camera_m() const { return head_above_camera_m_; }
   void Reset();
 
   const PersonPrediction& prediction() const { return prediction_; }
@@ -87,6 +96,8 @@ class PersonPredictor final {
   void Refresh(const Observation& obs);
 
   PersonPredictorOptions options_;
+  double centre_above_camera_m_;
+  double head_above_camera_m_;
   Eigen::Matrix<double, 4, 1> x_ = Eigen::Matrix<double, 4, 1>::Zero();  // [p, v]
   Eigen::Matrix<double, 4, 4> P_ = Eigen::Matrix<double, 4, 4>::Zero();
   double t_s_ = 0.0;
