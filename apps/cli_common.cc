@@ -66,6 +66,22 @@ std::string VersionText() {
 void StandardFlags(CLI::App& app) {
   app.set_version_flag("--version", VersionText(), "print the version and exit");
   app.option_defaults()->always_capture_default();
+  ListRequiredFlags(app);
+}
+
+void ListRequiredFlags(CLI::App& app) {
+  const CLI::App* self = &app;
+  app.footer([self] { return RequiredFlagsLine(*self); });
+}
+
+std::string RequiredFlagsLine(const CLI::App& app) {
+  std::string names;
+  for (const CLI::Option* opt : app.get_options()) {
+    if (!opt->get_required()) continue;
+    const std::string name = opt->nonpositional() ? opt->get_name(false, true) : opt->get_name(true, false);
+    names += (names.empty() ? "" : ", ") + name;
+  }
+  return "Required: " + (names.empty() ? std::string("none") : names);
 }
 
 CLI::Validator FiniteRange(double min, double max) {
@@ -210,7 +226,11 @@ OutputFolder::OutputFolder(fs::path dir) : dir_(std::move(dir)) {
 OutputFolder::~OutputFolder() {
   if (committed_) return;
   std::error_code ec;
-  for (const std::string& name : staged_) fs::remove(Stage(name), ec);
+  for (const std::string& name : staged_) {
+    // Only the files this wrote: a folder at a temporary name is not ours.
+    const fs::path tmp = dir_ / ("." + name + ".tmp");
+    if (!fs::is_directory(tmp, ec)) fs::remove(tmp, ec);
+  }
   // Innermost first; fs::remove takes only an empty folder.
   for (auto d = created_.rbegin(); d != created_.rend(); ++d) fs::remove(*d, ec);
 }
@@ -242,9 +262,31 @@ void OutputFolder::RemoveStale(const std::vector<std::string>& patterns) {
 
 void OutputFolder::Commit() {
   for (const std::string& name : staged_) {
+    if (fs::is_directory(dir_ / name)) {
+      throw std::runtime_error((dir_ / name).string() + ": is a folder; cannot write the result " +
+                               name + " there");
+    }
+  }
+  for (const std::string& name : staged_) {
     const fs::path tmp = dir_ / ("." + name + ".tmp");
     if (fs::exists(tmp)) fs::rename(tmp, dir_ / name);
   }
+  committed_ = true;
+}
+
+StagedFile::StagedFile(fs::path path) : path_(std::move(path)) {
+  tmp_ = path_.parent_path() / ("." + path_.stem().string() + ".tmp" + path_.extension().string());
+}
+
+StagedFile::~StagedFile() {
+  if (committed_) return;
+  std::error_code ec;
+  if (!fs::is_directory(tmp_, ec)) fs::remove(tmp_, ec);
+}
+
+void StagedFile::Commit() {
+  if (fs::is_directory(path_)) throw std::runtime_error(path_.string() + ": is a folder, not a file");
+  if (fs::exists(tmp_)) fs::rename(tmp_, path_);
   committed_ = true;
 }
 

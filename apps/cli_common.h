@@ -22,9 +22,15 @@ int DefaultJobs();  // all cores
 // "pantilt_follow 0.1.0 (git 1234abcd5678)": the project's version and the build's revision.
 std::string VersionText();
 std::string GitRevision();
-// Call right after constructing the app, before adding options: --version, and every option's
-// default shown in --help (an option with no default shows none).
+// Call right after constructing the app, before adding options: --version, every option's
+// default shown in --help (an option with no default shows none: its description then says
+// "(default: ...)" in words), and a last help line "Required: --a, --b" (or "Required: none")
+// naming the required flags. tests/apps/help_test.sh holds every program to this.
 void StandardFlags(CLI::App& app);
+// The help line naming `app`'s required flags and arguments, as the last line of its --help
+// (StandardFlags installs it; call it for each subcommand too).
+std::string RequiredFlagsLine(const CLI::App& app);
+void ListRequiredFlags(CLI::App& app);
 
 // Validators with short messages (CLI11's Range and NonNegativeNumber print DBL_MAX in full,
 // and pass NaN).
@@ -82,12 +88,32 @@ class OutputFolder {
   void Write(const std::string& name, const std::string& text);
   // Removes the files matching these glob patterns ("fig5_*.png").
   void RemoveStale(const std::vector<std::string>& patterns);
+  // Renames every staged file to its name. Checks first that no target is a folder, so that a
+  // commit that cannot complete renames nothing.
   void Commit();
 
  private:
   std::filesystem::path dir_;
   std::vector<std::filesystem::path> created_;  // folders this made, outermost first
   std::vector<std::string> staged_;
+  bool committed_ = false;
+};
+
+// One output file at a path the user named (e.g. --video): written at Path(), a temporary name
+// beside it with the same extension (OpenCV picks the container by it), and renamed onto the
+// named path by Commit. Without a Commit the temporary file is removed again.
+class StagedFile {
+ public:
+  explicit StagedFile(std::filesystem::path path);
+  ~StagedFile();
+  StagedFile(const StagedFile&) = delete;
+  StagedFile& operator=(const StagedFile&) = delete;
+
+  const std::filesystem::path& Path() const { return tmp_; }
+  void Commit();
+
+ private:
+  std::filesystem::path path_, tmp_;
   bool committed_ = false;
 };
 

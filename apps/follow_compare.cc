@@ -133,9 +133,8 @@ std::string ScenarioTable(const std::string& scenario, const std::vector<Variant
   return md.str();
 }
 
-void WriteResultsCsv(const fs::path& path, const std::vector<RunKey>& runs,
-                     const std::vector<json>& summaries) {
-  std::ofstream csv(path);
+std::string ResultsCsv(const std::vector<RunKey>& runs, const std::vector<json>& summaries) {
+  std::ostringstream csv;
   csv << "scenario,controller,seed";
   // The columns come from the first run that produced metrics; failed runs get empty cells.
   std::vector<std::string> keys;
@@ -155,6 +154,63 @@ void WriteResultsCsv(const fs::path& path, const std::vector<RunKey>& runs,
     }
     csv << '\n';
   }
+  return csv.str();
+}
+
+constexpr const char* kResultsHeader = "scenario,controller,seed";
+// What follow_sim writes into a run folder, beside the log RunJobs writes.
+std::vector<std::string> RunFolderFiles() {
+  std::vector<std::string> files = pantilt::apps::FollowSimPlots();
+  files.insert(files.end(), {"trace.csv", "summary.json", "log.txt"});
+  return files;
+}
+
+// Removes the files of run folders this comparison owns (runs/<scenario>/<label>/seed<N>/) and
+// the folders left empty, up to runs/.
+void ClearRunFolder(const fs::path& out, const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return;
+  {
+    pantilt::apps::OutputFolder folder(dir);
+    folder.RemoveStale(RunFolderFiles());
+    folder.Commit();
+  }
+  for (fs::path d = dir; d != out / "runs" && d.has_parent_path() && fs::is_empty(d, ec);
+       d = d.parent_path()) {
+    fs::remove(d, ec);
+  }
+}
+
+// A rerun into the folder of an earlier comparison: its results.csv, report.md and overlays, and
+// the run folders of runs this matrix does not make, would sit beside the new runs as if they
+// were theirs. They are the earlier follow_compare's outputs (its results.csv lists them), so
+// they go before the first run starts; the rest of the folder is left as it is. A results.csv
+// that follow_compare did not write is refused, not overwritten.
+void ForgetEarlierComparison(const fs::path& out, const std::set<fs::path>& new_runs) {
+  const fs::path csv_path = out / "results.csv";
+  if (!fs::exists(csv_path)) return;
+  std::ifstream csv(csv_path);
+  std::string line;
+  std::getline(csv, line);
+  if (line.rfind(kResultsHeader, 0) != 0) {
+    throw std::runtime_error(csv_path.string() + " was not written by follow_compare; give "
+                             "another --out");
+  }
+  std::set<std::string> scenarios;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> cells;
+    std::stringstream row(line);
+    for (std::string cell; cells.size() < 3 && std::getline(row, cell, ',');) cells.push_back(cell);
+    if (cells.size() < 3) continue;
+    scenarios.insert(cells[0]);
+    const fs::path dir = out / "runs" / cells[0] / cells[1] / ("seed" + cells[2]);
+    if (new_runs.count(dir) == 0) ClearRunFolder(out, dir);
+  }
+  csv.close();
+  std::error_code ec;
+  for (const std::string& scenario : scenarios) fs::remove(out / (scenario + ".png"), ec);
+  fs::remove(out / "report.md", ec);
+  fs::remove(csv_path, ec);
 }
 
 struct Args {
@@ -249,6 +305,14 @@ int Run(const Args& args) {
       }
     }
   }
+  // Results are staged in the folder and renamed once the report is complete: a comparison that
+  // fails leaves no results.csv or report.md (and takes back the folder it made).
+  pantilt::apps::OutputFolder out_folder(out);
+  std::set<fs::path> new_runs;
+  for (const RunKey& r : runs) new_runs.insert(r.dir);
+  ForgetEarlierComparison(out, new_runs);
+  // A run that fails must not leave the summary of an earlier run in its folder.
+  for (const RunKey& r : runs) ClearRunFolder(out, r.dir);
   const std::string follow_sim = (fs::path(pantilt::apps::ExecutableDirectory()) / "follow_sim").string();
   const auto results = pantilt::apps::RunJobs(follow_sim, jobs, args.jobs, !args.no_progress);
 
@@ -267,7 +331,7 @@ int Run(const Args& args) {
   }
   if (failed == static_cast<int>(runs.size())) throw std::runtime_error("every run failed");
 
-  WriteResultsCsv(out / "results.csv", runs, summaries);
+  out_folder.Write("results.csv", ResultsCsv(runs, summaries));
   std::ostringstream report;
   report << "# follow_compare\n\nMeans over seeds " << args.seeds
          << "; best value per column in bold. RMS errors from the exact projections after each "
@@ -285,7 +349,8 @@ int Run(const Args& args) {
     }
     report << ScenarioTable(scenario.name, variants, by_variant);
   }
-  std::ofstream(out / "report.md") << report.str();
+  out_folder.Write("report.md", report.str());
+  out_folder.Commit();
   std::cout << report.str();
   if (!args.no_plots) pantilt::apps::RunPlotScript("plot_compare.py", {out.string()});
   return failed == 0 ? 0 : 2;
@@ -300,15 +365,18 @@ int main(int argc, char** argv) {
   pantilt::apps::StandardFlags(app);
   app.add_option("--controllers", args.controllers, "comma-separated controller names");
   app.add_option("--variant", args.variant_files,
-                 "YAML file: controller, label, set {key: value} (repeatable)")
-      ->check(CLI::ExistingFile);
+                 "YAML file: controller, label, set {key: value} (repeatable; default: none)")
+      ->check(CLI::ExistingFile)
+      ->default_str("");
   app.add_option("--scenarios", args.scenarios, "comma-separated names or YAML files, or all");
   app.add_option("--seeds", args.seeds, "comma-separated seeds");
   app.add_option("--duration", args.duration_s, "override every scenario's duration_s (0: its own)")
       ->check(pantilt::apps::SecondsOrZero());
   app.add_option("--jobs", args.jobs, "parallel processes")
       ->check(pantilt::apps::IntegerRange(1, 1024));
-  app.add_option("--set", args.overrides, "scenario override for every run (repeatable)");
+  app.add_option("--set", args.overrides,
+                 "scenario override for every run (repeatable; default: none)")
+      ->default_str("");
   app.add_option("--out", args.out_dir, "output folder")->required();
   app.add_flag("--timing", args.timing, "measure solve times (results then vary run to run)");
   app.add_flag("--no-plots", args.no_plots, "skip the overlay plots");

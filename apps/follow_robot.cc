@@ -193,11 +193,11 @@ class Pipeline {
   Pipeline(const robot::RobotConfig& config, control::Controller* controller,
            cv::VideoCapture* camera, bool pace_as_camera, perception::TrackPipeline* tracker,
            robot::DynamixelRobot* motors, std::optional<cv::VideoWriter>* video, double duration_s,
-           const fs::path& out_dir)
+           const fs::path& control_csv)
       : config_(config), controller_(controller), camera_(camera), pace_(pace_as_camera),
         tracker_(tracker), motors_(motors), video_(video), duration_s_(duration_s),
-        control_csv_(out_dir / "control.csv") {
-    if (!control_csv_) throw std::runtime_error("cannot write " + (out_dir / "control.csv").string());
+        control_csv_(control_csv) {
+    if (!control_csv_) throw std::runtime_error("cannot write " + control_csv.string());
     control_csv_ << "step,tick_s,wake_late_ms,compute_ms,overrun,frame,box_age_ms\n";
   }
 
@@ -219,6 +219,8 @@ class Pipeline {
     capture.join();
     perceive.join();
     for (std::size_t i = 0; i < steps_.size(); ++i) steps_[i].overrun = i < overrun_flags_.size() && overrun_flags_[i];
+    control_csv_.close();
+    if (!control_csv_) throw std::runtime_error("cannot write control.csv");
   }
 
   double now_s() const { return clock_.Now_s(); }
@@ -385,6 +387,7 @@ void Pipeline::WriteFramesCsv(const fs::path& path) const {
     else out << ',';  // superseded by a newer box before a control step took it
     out << '\n';
   }
+  if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
 }
 
 nlohmann::ordered_json Pipeline::Summary() const {
@@ -480,7 +483,13 @@ int Run(const Args& args) {
   if (!args.dry_run && port_path.empty()) {
     throw std::runtime_error("give --port PATH (or bus.port in the robot file) or --dry-run");
   }
-  fs::create_directories(args.out_dir);
+  // Every output is written under a temporary name and renamed once the run has ended (also on
+  // SIGINT, which ends it cleanly): a run that fails half-way leaves no trace, control.csv,
+  // frames.csv, summary.json or video that looks like a result, and takes back a folder it made.
+  // Declared before the emulator, so that the emulator's link is gone when the folder is.
+  apps::OutputFolder out_folder(args.out_dir);
+  std::optional<apps::StagedFile> video_file;
+  if (!args.video.empty()) video_file.emplace(args.video);
   std::optional<EmulatorProcess> emulator;
   if (args.dry_run) emulator.emplace(config, fs::path(args.out_dir) / "dxl-bus");
   const std::string port_path_or_link =
@@ -499,7 +508,7 @@ int Run(const Args& args) {
   std::optional<cv::VideoWriter> video;
   if (!args.video.empty()) {
     const double fps = camera.get(cv::CAP_PROP_FPS);
-    video.emplace(args.video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+    video.emplace(video_file->Path().string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
                   fps > 0.0 ? fps : config.control_hz,
                   cv::Size(config.camera.width_px, config.camera.height_px));
     if (!video->isOpened()) throw std::runtime_error("--video " + args.video + ": cannot write");
@@ -509,8 +518,9 @@ int Run(const Args& args) {
 
   // The motors' clock starts again at zero here: the bring-up's times are its own.
   Pipeline pipeline(config, controller.get(), &camera, !device, &tracker, &motors, &video,
-                    args.duration_s, args.out_dir);
+                    args.duration_s, out_folder.Stage("control.csv"));
   pipeline.Run();
+  if (video) video->release();
   // The bus thread has sent the final stop; every stage thread has ended. The torque policy.
   const double t_end = pipeline.now_s();
   const bool final_stop_sent = pipeline.final_stop_sent();
@@ -528,11 +538,11 @@ int Run(const Args& args) {
                  failures.commands, failures.torque_changes, failures.first, failures.last);
   }
   {
-    std::ofstream trace(fs::path(args.out_dir) / "trace.csv");
-    if (!trace) throw std::runtime_error("cannot write trace.csv in " + args.out_dir);
+    std::ofstream trace(out_folder.Stage("trace.csv"));
     robot::WriteTraceCsv(pipeline.rows(), trace);
+    if (!trace.flush()) throw std::runtime_error("cannot write trace.csv in " + args.out_dir);
   }
-  pipeline.WriteFramesCsv(fs::path(args.out_dir) / "frames.csv");
+  pipeline.WriteFramesCsv(out_folder.Stage("frames.csv"));
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   const nlohmann::ordered_json figures = pipeline.Summary();
@@ -550,7 +560,9 @@ int Run(const Args& args) {
                              usage.ru_stime.tv_sec + 1e-6 * usage.ru_stime.tv_usec;
   double load[3] = {0, 0, 0};
   if (getloadavg(load, 3) == 3) summary["load_average"] = {load[0], load[1], load[2]};
-  std::ofstream(fs::path(args.out_dir) / "summary.json") << summary.dump(2) << "\n";
+  out_folder.Write("summary.json", summary.dump(2) + "\n");
+  out_folder.Commit();
+  if (video_file) video_file->Commit();
   const auto& c = figures["control"];
   std::cout << pipeline.rows().size() << " control steps at " << c["rate_hz"].dump() << " Hz, "
             << c["overruns"].dump() << " overruns, period jitter p99 " << c["jitter_ms_p99"].dump()
@@ -575,22 +587,23 @@ int main(int argc, char** argv) {
                  "controller settings");
   app.add_option("--controller", args.controller, "servo, mpc, mpc-ipopt or mpc-ceres")
       ->check(CLI::IsMember(robot::ControllerNames()));
-  app.add_option("--solver", args.solver, "MPC backend for --controller mpc (sets mpc.solver)")
+  app.add_option("--solver", args.solver,
+                 "MPC backend for --controller mpc (sets mpc.solver; default: the robot file's)")
       ->check(CLI::IsMember({"ipopt", "ceres"}));
   app.add_option("--variant", args.variant_file,
                  "controller variant file (controller + set: {...}), e.g. follow_tune's best.yaml; "
-                 "replaces --controller, --set still applies on top")
+                 "replaces --controller, --set still applies on top (default: none)")
       ->check(CLI::ExistingFile);
-  app.add_option("--set", args.overrides, "override any robot key, e.g. rates.control_hz=30")
+  app.add_option("--set", args.overrides, "override any robot key, e.g. rates.control_hz=30 (default: none)")
       ->default_str("");
-  auto* port = app.add_option("--port", args.port, "serial port of the Dynamixel bus (default: bus.port)");
-  app.add_option("--baud", args.baud_bps, "baud rate (default: bus.baud_bps)")->default_str("");
+  auto* port = app.add_option("--port", args.port, "serial port of the Dynamixel bus (default: the robot file's bus.port)");
+  app.add_option("--baud", args.baud_bps, "baud rate (default: the robot file's bus.baud_bps)")->default_str("");
   app.add_flag("--dry-run", args.dry_run,
                "drive an emulated bus (dxl_bus_emulator on a pty) instead of --port")
       ->excludes(port);
   app.add_option("--duration", args.duration_s, "stop after this many seconds (0: until SIGINT)")
       ->check(apps::SecondsOrZero());
-  app.add_option("--video", args.video, "write the camera view with box and tracker state (AVI)");
+  app.add_option("--video", args.video, "write the camera view with box and tracker state (AVI; default: none)");
   app.add_option("--tracker", args.tracker,
                  "FlowTrack++ configuration, as follow_track's --config (perception/README.md)")
       ->capture_default_str();

@@ -47,7 +47,6 @@ struct Args {
   int flow_frames = 2;
   bool no_plots = false;
   bool timing = false;
-  bool list = false;
 };
 
 // Every digit of a double, so that an override means exactly the number given.
@@ -89,10 +88,6 @@ std::string WithRunRecord(const std::string& summary, const Args& args,
 }
 
 int Run(const Args& args) {
-  if (args.list) {
-    for (const auto& n : sim::ListScenarios()) std::cout << n << "\n";
-    return 0;
-  }
   std::vector<std::string> overrides;
   robot::OverrideOrigins origins;  // a variant's keys name its file; a later --set wins
   std::string controller_name = args.controller;
@@ -125,7 +120,7 @@ int Run(const Args& args) {
   sim::RunOptions run;
   run.seed = seed;
   run.measure_time = args.timing;
-  run.vision.video_path = args.video;
+
   run.vision.flow_frames = args.flow_frames;
   if (args.drivers == "dynamixel") {
     const sim::DynamixelActuationOptions bus{args.port, args.baud_bps};
@@ -138,9 +133,13 @@ int Run(const Args& args) {
   // Results are staged and renamed only once the run has finished, so a run that fails leaves
   // no trace or summary (and takes back the folder it made).
   apps::OutputFolder out_folder(args.out_dir);
+  // The video too is written under a temporary name: a run that fails leaves no video of it.
+  std::optional<apps::StagedFile> video;
   if (!args.video.empty()) {
     fs::create_directories(fs::absolute(args.video).parent_path());
     apps::RequireWritableFile(args.video, "--video");
+    video.emplace(args.video);
+    run.vision.video_path = video->Path().string();
   }
   // A vision run renders every frame (minutes for a 20 s scenario): show how far it got.
   std::optional<apps::Progress> progress;
@@ -163,6 +162,7 @@ int Run(const Args& args) {
   // The plots of an earlier run would describe another trace.
   out_folder.RemoveStale(apps::FollowSimPlots());
   out_folder.Commit();
+  if (video) video->Commit();
 
   const auto& m = result.metrics;
   // No visible step after settle_s: say so instead of printing NaN (or a zero that reads as
@@ -213,41 +213,51 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", args.scenario, "shipped scenario name or YAML file");
   app.add_option("--controller", args.controller, "servo, mpc, mpc-ipopt or mpc-ceres")
       ->check(CLI::IsMember(pantilt::sim::ControllerNames()));
-  app.add_option("--solver", args.solver, "MPC backend for --controller mpc (sets mpc.solver)")
+  app.add_option("--solver", args.solver,
+                 "MPC backend for --controller mpc (sets mpc.solver; default: the scenario's)")
       ->check(CLI::IsMember({"ipopt", "ceres"}));
-  app.add_option("--sensor", args.sensor, "override sensor.model")
+  app.add_option("--sensor", args.sensor, "override sensor.model (default: the scenario's)")
       ->check(CLI::IsMember({"ideal", "noisy", "vision"}));
   app.add_option("--duration", args.duration_s, "override duration_s (default: the scenario's)")
       ->check(pantilt::apps::PositiveSeconds())
       ->default_str("");
   app.add_option("--seed", args.seed, "random seed (default: the scenario's)")
       ->check(pantilt::apps::SeedValue());
-  app.add_option("--set", args.overrides, "override any scenario key, e.g. person.height_m=1.5")
+  app.add_option("--set", args.overrides,
+                 "override any scenario key, e.g. person.height_m=1.5 (default: none)")
       ->take_all()
       ->default_str("");
   app.add_option("--variant", args.variant_file,
                  "controller variant file (controller + set: {...}), e.g. follow_tune's best.yaml; "
-                 "replaces --controller, --set still applies on top")
+                 "replaces --controller, --set still applies on top (default: none)")
       ->check(CLI::ExistingFile);
-  app.add_option("--out", args.out_dir, "output folder (REQUIRED unless --list)");
+  app.add_option("--out", args.out_dir, "output folder")->required();
   app.add_option("--drivers", args.drivers,
                  "sim: motor models; dynamixel: through the Dynamixel drivers over a serial bus "
                  "(an emulated bus in-process unless --port is given)")
       ->check(CLI::IsMember({"sim", "dynamixel"}));
-  app.add_option("--port", args.port, "serial port of an external Dynamixel bus (--drivers dynamixel)");
+  app.add_option("--port", args.port,
+                 "serial port of an external Dynamixel bus (--drivers dynamixel; default: an "
+                 "emulated bus in-process)");
   app.add_option("--baud", args.baud_bps, "baud rate for --port (default: the robot's bus.baud_bps)")
       ->default_str("");
   app.add_option("--video", args.video,
-                 "--sensor vision: write the camera view with box, score and tracker state (AVI)");
+                 "--sensor vision: write the camera view with box, score and tracker state (AVI; "
+                 "default: none)");
   app.add_option("--flow-frames", args.flow_frames, "--sensor vision: FlowTrack++ K (0: NanoTrack)")
       ->check(pantilt::apps::IntegerRange(0, 64));
   app.add_flag("--no-plots", args.no_plots, "skip the PNG plots");
   app.add_flag("--timing", args.timing,
                "measure controller wall time per step (solve_ms; makes outputs differ run to run)");
-  app.add_flag("--list", args.list, "list the shipped scenarios and exit");
-  app.callback([&]() {
-    if (!args.list && args.out_dir.empty()) throw CLI::RequiredError("--out");
-  });
+  // Like --version: answered while parsing, so that --out is not required for it.
+  app.add_flag_callback(
+         "--list",
+         [] {
+           for (const auto& n : pantilt::sim::ListScenarios()) std::cout << n << "\n";
+           throw CLI::Success();
+         },
+         "list the shipped scenarios and exit")
+      ->trigger_on_parse();
   CLI11_PARSE(app, argc, argv);
   return pantilt::apps::ReportErrors([&] { return Run(args); });
 }

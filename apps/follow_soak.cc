@@ -458,12 +458,6 @@ std::vector<Row> MergeShards(const Args& args, const Plan& plan) {
   return rows;
 }
 
-void WriteText(const fs::path& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
-}
-
 int Run(const Args& args) {
   const Plan plan = MakePlan(args);
   const apps::Shard shard = apps::ParseShard(args.shard);
@@ -476,16 +470,18 @@ int Run(const Args& args) {
   if (!args.merge.empty() && shard.count != 1) {
     throw std::runtime_error("--merge and --shard exclude each other");
   }
-  fs::create_directories(args.out_dir);
+  // soak.csv and soak.md are staged and renamed together at the end: a soak that fails (or is
+  // killed) leaves neither, and takes back a folder it made and left empty.
+  apps::OutputFolder out_folder(args.out_dir);
   const std::vector<Row> rows = args.merge.empty() ? RunShard(args, plan, shard)
                                                    : MergeShards(args, plan);
   std::string csv = std::string(kHeader) + "\n";
   for (const Row& r : rows) csv += CsvLine(r) + "\n";
-  const fs::path out(args.out_dir);
-  WriteText(out / "soak.csv", csv);
+  out_folder.Write("soak.csv", csv);
   ControlRates rates;
   const std::string table = Table(rows, rates);
-  WriteText(out / "soak.md", table);
+  out_folder.Write("soak.md", table);
+  out_folder.Commit();
   std::cout << table;
   for (const Row& r : rows) {
     if (!r.finished || MetricValue(r, "limit_violations") > 0) return 2;
@@ -518,7 +514,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--merge", args.merge,
                  "comma-separated soak.csv files, one per shard, to merge into --out (give the "
-                 "shards' --runs, --seed, --controllers and --duration)");
+                 "shards' --runs, --seed, --controllers and --duration; default: none, run "
+                 "the soak)");
   app.add_flag("--no-progress", args.no_progress, "no progress bar");
   CLI11_PARSE(app, argc, argv);
   return pantilt::apps::ReportErrors([&] { return Run(args); });

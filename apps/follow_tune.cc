@@ -103,12 +103,13 @@ std::map<int, std::string> ReadRows(const fs::path& path, const std::string& hea
   return rows;
 }
 
+// Rewritten whole under a temporary name and renamed: a reader (or a sweep killed now) never
+// sees half a sweep.csv.
 void WriteRows(const fs::path& path, const std::string& header,
                const std::map<int, std::string>& rows) {
-  std::ofstream out(path);
-  out << header << "\n";
-  for (const auto& [id, row] : rows) out << row << "\n";
-  if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
+  std::string text = header + "\n";
+  for (const auto& [id, row] : rows) text += row + "\n";
+  WriteFileAtomically(path, text);
 }
 
 std::string ScoreSetting(const SweepSpec& spec, const std::string& spec_hash, int id,
@@ -325,7 +326,12 @@ int Run(const Args& args) {
     return 0;
   }
   const int best_id = WriteBest(args, spec, rows);
-  if (!args.no_plots) {
+  if (args.no_plots) {
+    // The plot of an earlier sweep in this folder would not show this best setting.
+    OutputFolder folder(args.out_dir);
+    folder.RemoveStale({"pareto.png"});
+    folder.Commit();
+  } else {
     RunPlotScript("plot_tune.py", {args.out_dir, spec.objective, std::to_string(best_id)});
   }
   return 0;
@@ -345,7 +351,8 @@ int main(int argc, char** argv) {
   app.add_option("--jobs", args.jobs, "parallel processes")->check(IntegerRange(1, 1024));
   app.add_option("--shard", args.shard, "run only settings with id % n == i, as i/n");
   app.add_option("--merge", args.merge,
-                 "comma-separated sweep.csv files, one per shard (all n), to merge into --out");
+                 "comma-separated sweep.csv files, one per shard (all n), to merge into --out "
+                 "(default: none, run the sweep)");
   app.add_flag("--timing", args.timing, "measure solve times (for the solve-time Pareto plot)");
   app.add_flag("--no-plots", args.no_plots, "skip the Pareto plot");
   app.add_flag("--no-progress", args.no_progress, "no progress output");

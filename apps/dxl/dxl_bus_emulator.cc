@@ -62,20 +62,22 @@ int main(int argc, char** argv) {
                                      "(0: answer at any; factory-fresh servos run at 57600)")
       ->check(pantilt::apps::IntegerRange(0, 10500000));
   app.add_option("--link", link, "also make the port reachable at this path (a symlink); an existing "
-                                 "path is refused unless it is a dead emulator's link");
+                                 "path is refused unless it is a dead emulator's link "
+                                 "(default: none, the pty's own name is printed)");
   app.add_option("--corrupt-rate", faults.corrupt_byte_rate, "probability of flipping a reply byte")
       ->check(pantilt::apps::FiniteRange(0.0, 1.0));
   app.add_option("--drop-rate", faults.drop_reply_rate, "probability of dropping a reply")
       ->check(pantilt::apps::FiniteRange(0.0, 1.0));
   app.add_option("--delay", faults.reply_delay_s, "delay every reply by this many seconds")
       ->check(pantilt::apps::FiniteRange(0.0, 10.0));
-  app.add_option("--hw-error", hw_error, "raise a hardware error: ID:BITS[:AT_S] (bits as in register 70)");
+  app.add_option("--hw-error", hw_error, "raise a hardware error: ID:BITS[:AT_S] (bits as in register 70; "
+                                         "default: none)");
   app.add_option("--vanish-after", vanish_after_s, "close the port this many seconds after the first packet, so a client that starts slowly "
                                              "still gets its run (0: never)")
       ->check(pantilt::apps::SecondsOrZero());
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until a signal)")
       ->check(pantilt::apps::SecondsOrZero());
-  app.add_option("--record", record, "write every goal applied to this CSV file on exit");
+  app.add_option("--record", record, "write every goal applied to this CSV file on exit (default: none)");
   app.add_option("--seed", seed, "random seed of the fault injection")
       ->check(pantilt::apps::IntegerRange(0, 4294967295LL));
   CLI11_PARSE(app, argc, argv);
@@ -140,13 +142,12 @@ int main(int argc, char** argv) {
               << " replies, " << counters.replies_dropped << " dropped, " << counters.parse_errors
               << " parse errors\n";
     if (!record.empty()) {
-      std::ofstream out(record);
+      std::ostringstream out;
       out << "t_s,id,address,value\n";
       for (const auto& g : emulator.goals()) {
         out << g.t_s << ',' << int(g.id) << ',' << g.address << ',' << g.value << '\n';
       }
-      out.flush();
-      if (!out) throw std::runtime_error("cannot write " + record);
+      pantilt::apps::WriteFileAtomically(record, out.str());  // never half a record
     }
   } catch (const std::exception& e) {
     std::cerr << "dxl_bus_emulator: " << e.what() << "\n";

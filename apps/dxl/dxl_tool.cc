@@ -468,6 +468,7 @@ int main(int argc, char** argv) {
   state->add_option("ids", ids, "servo ids, comma-separated (0-252)")->delimiter(',')->check(id_range)->capture_default_str();
   state->add_option("--count", count, "lines to print (0: forever)")->capture_default_str();
   state->add_option("--rate", rate_hz, "lines per second")->check(pantilt::apps::FiniteRange(1e-3, 1000.0))->capture_default_str();
+  for (CLI::App* sub : app.get_subcommands({})) pantilt::apps::ListRequiredFlags(*sub);
   CLI11_PARSE(app, argc, argv);
 
   try {

@@ -51,12 +51,6 @@ std::vector<faults::FaultCase> SelectCases(const Args& args) {
   return chosen;
 }
 
-void WriteFile(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) throw std::runtime_error("cannot write " + path.string());
-}
-
 int Run(const Args& args) {
   std::vector<std::string> overrides = args.overrides;
   if (args.duration_s > 0.0) overrides.push_back("duration_s=" + std::to_string(args.duration_s));
@@ -91,9 +85,11 @@ int Run(const Args& args) {
                 scenario.duration_s, run.onset_s);
   const std::string md = title + faults::MarkdownTable(results);
   const fs::path out(args.out_dir);
-  fs::create_directories(out);
-  WriteFile(out / "faults.csv", csv);
-  WriteFile(out / "faults.md", md);
+  // Both files are staged and renamed together: a failure leaves neither.
+  apps::OutputFolder folder(out);
+  folder.Write("faults.csv", csv);
+  folder.Write("faults.md", md);
+  folder.Commit();
   std::cout << md << "\nwrote " << (out / "faults.csv").string() << " and "
             << (out / "faults.md").string() << "\n";
   for (const auto& r : results) {
@@ -125,7 +121,7 @@ int main(int argc, char** argv) {
       ->check(pantilt::apps::PositiveSeconds())
       ->default_str("");
   app.add_option("--fault-at", args.onset_s,
-                 "onset of replies-lost, hw-error, port-vanish and noise-burst (s; default "
+                 "onset of replies-lost, hw-error, port-vanish and noise-burst (s; default: "
                  "mid-run)")
       ->check(pantilt::apps::SecondsOrZero())
       ->default_str("");
@@ -138,7 +134,7 @@ int main(int argc, char** argv) {
   app.add_option("--delay", args.settings.delay_s,
                  "reply delay (s, wall clock; keep it below the 0.2 s bus timeout margin)")
       ->check(pantilt::apps::FiniteRange(0.0, 0.1));
-  app.add_option("--set", args.overrides, "override any scenario key, e.g. person.height_m=1.5")
+  app.add_option("--set", args.overrides, "override any scenario key, e.g. person.height_m=1.5 (default: none)")
       ->take_all()
       ->default_str("");
   app.add_option("--out", args.out_dir, "output folder")->required();

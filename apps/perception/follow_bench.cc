@@ -170,14 +170,19 @@ Runner OpenCv(const std::string& name, Create create) {
 
 void WriteOtb(const Sequence& seq, const fs::path& dir) {
   fs::create_directories(dir / seq.name / "img");
-  std::ofstream gt(dir / seq.name / "groundtruth_rect.txt");
+  std::ostringstream gt;
   for (std::size_t i = 0; i < seq.frames.size(); ++i) {
     char name[32];
     std::snprintf(name, sizeof(name), "%04zu.png", i + 1);
-    cv::imwrite((dir / seq.name / "img" / name).string(), seq.frames[i]);
+    const fs::path image = dir / seq.name / "img" / name;
+    if (!cv::imwrite(image.string(), seq.frames[i])) {
+      throw std::runtime_error("cannot write " + image.string());
+    }
     const cv::Rect2d& b = seq.truth[i];
     gt << b.x << ',' << b.y << ',' << b.width << ',' << b.height << '\n';
   }
+  // The ground truth last, and whole: a sequence folder without it is no OTB sequence.
+  pantilt::apps::WriteFileAtomically(dir / seq.name / "groundtruth_rect.txt", gt.str());
 }
 
 // The sequences named in a comma list (all when empty); an unknown name is an error.
@@ -210,23 +215,28 @@ int main(int argc, char** argv) {
   pantilt::apps::StandardFlags(app);
   app.add_option("--frames", frames, "frames per sequence")
       ->check(pantilt::apps::IntegerRange(2, 100000));
-  app.add_option("--write", write_dir, "also save the sequences as OTB folders here");
+  app.add_option("--write", write_dir, "also save the sequences as OTB folders here (default: none)");
   app.add_flag("--write-only", write_only, "save the sequences (--write) and track nothing");
   app.add_option("--sequences", sequences, "comma list of sequences to use (default: all)");
-  app.add_option("--seed", seed, "renderer seed: ground and wall textures, pixel noise");
+  app.add_option("--seed", seed, "renderer seed: ground and wall textures, pixel noise")
+      ->check(pantilt::apps::SeedValue());
   app.add_flag("--quick", quick, "the default and plain configurations and KCF only");
   app.add_flag("--no-coast", no_coast, "FlowTrack++ without coasting through crossings");
   apps::RealBenchArgs real;
   app.add_option("--mot", real.mot_path,
                  "real-video mode: MOT ground truth (e.g. ../shared/tracking-dev/"
-                 "pets09_s2l1_dev_gt.txt); needs --video");
-  app.add_option("--video", real.video_path, "real-video mode: the annotated video (vtest.avi)");
-  app.add_option("--ids", real.ids, "real-video mode: walker ids (default: all)")->delimiter(',');
+                 "pets09_s2l1_dev_gt.txt); needs --video (default: none, the rendered "
+                 "benchmark)");
+  app.add_option("--video", real.video_path, "real-video mode: the annotated video (vtest.avi; default: none)");
+  app.add_option("--ids", real.ids, "real-video mode: walker ids (default: all)")
+      ->delimiter(',')
+      ->default_str("");
   app.add_option("--config", real.configs,
                  "real-video mode: tracker configuration, repeatable (e.g. plain, default, "
-                 "default,k=2,backbone=v3)");
-  app.add_option("--json", real.json_path, "real-video mode: write every figure as JSON");
-  app.add_option("--boxes", real.boxes_dir, "real-video mode: write DIR/<row>/id<N>.csv boxes");
+                 "default,k=2,backbone=v3; default: plain and default)")
+      ->default_str("");
+  app.add_option("--json", real.json_path, "real-video mode: write every figure as JSON (default: none)");
+  app.add_option("--boxes", real.boxes_dir, "real-video mode: write DIR/<row>/id<N>.csv boxes (default: none)");
   CLI11_PARSE(app, argc, argv);
   try {
     if (!real.mot_path.empty() || !real.video_path.empty()) {

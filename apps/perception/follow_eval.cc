@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
   app.add_option("--pred", pred, "boxes.csv, or a folder holding SEQ/boxes.csv")->required();
   app.add_option("--gt", gt, "groundtruth.txt, or a folder holding SEQ/groundtruth(_rect).txt")
       ->required();
-  app.add_option("--curve", curve_csv, "write the overall success curve (threshold,success) here");
+  app.add_option("--curve", curve_csv, "write the overall success curve (threshold,success) here (default: none)");
   CLI11_PARSE(app, argc, argv);
   try {
     if (!curve_csv.empty()) pantilt::apps::RequireWritableFile(curve_csv, "--curve");

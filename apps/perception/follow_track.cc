@@ -143,6 +143,8 @@ int Run(const Args& args) {
   if (!args.video.empty()) pantilt::apps::RequireWritableFile(args.video, "--video");
   // boxes.csv and summary.json appear only when the whole input was tracked.
   pantilt::apps::OutputFolder out(args.out_dir);
+  std::optional<pantilt::apps::StagedFile> video;  // renamed with the results, never half a video
+  if (!args.video.empty()) video.emplace(args.video);
   std::ofstream csv(out.Stage("boxes.csv"));
   if (!csv)
     throw std::runtime_error("cannot write " + (fs::path(args.out_dir) / "boxes.csv").string());
@@ -191,7 +193,7 @@ int Run(const Args& args) {
     if (!args.video.empty()) {
       if (!writer.isOpened()) {
         const double fps = source.fps() > 0 ? source.fps() : 30.0;
-        writer.open(args.video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, frame.size());
+        writer.open(video->Path().string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, frame.size());
         if (!writer.isOpened()) throw std::runtime_error("cannot write video '" + args.video + "'");
       }
       DrawOverlay(&frame, box, score, state);
@@ -217,7 +219,9 @@ int Run(const Args& args) {
   }
   csv.close();
   out.Write("summary.json", summary.dump(2) + "\n");
+  writer.release();
   out.Commit();
+  if (video) video->Commit();
   std::cout << "frames " << index << ", tracked " << tracked << ", tracker " << ms
             << " ms/frame -> " << (fs::path(args.out_dir) / "boxes.csv").string() << "\n";
   return 0;
@@ -230,14 +234,15 @@ int main(int argc, char** argv) {
   CLI::App app{"Person detection and FlowTrack++ tracking on a video or image folder"};
   pantilt::apps::StandardFlags(app);
   app.add_option("--input", args.input, "video file or OTB-style image folder")->required();
-  app.add_option("--init", args.init, "initial box x,y,w,h (skips the detector start rule)");
+  app.add_option("--init", args.init, "initial box x,y,w,h (skips the detector start rule; default: none, the "
+                 "detector starts the track)");
   app.add_option("--out", args.out_dir, "output folder for boxes.csv and summary.json")->required();
   app.add_option("--detector", args.detector, "yolo | fastestdet")
       ->check(CLI::IsMember({"yolo", "fastestdet"}));
   app.add_option("--config", args.config,
                  "tracker configuration: default | plain, then key=value overrides "
                  "(perception/README.md), e.g. default,k=2");
-  app.add_option("--backbone", args.backbone, "NanoTrack backbone v1 | v2 | v3");
+  app.add_option("--backbone", args.backbone, "NanoTrack backbone v1 | v2 | v3 (default: --config's)");
   app.add_option("--k", args.flow_frames, "flow aggregation frames K (0 = none; default: --config's)")
       ->check(pantilt::apps::IntegerRange(0, 64))
       ->default_str("");
@@ -265,7 +270,7 @@ int main(int argc, char** argv) {
       ->check(pantilt::apps::FiniteRange(1e-6, 1.0))
       ->default_str("");
   app.add_flag("--confirm", args.confirm, "the detector must confirm a re-found person");
-  app.add_option("--video", args.video, "write an overlay video (MJPG AVI) to this file");
+  app.add_option("--video", args.video, "write an overlay video (MJPG AVI) to this file (default: none)");
   app.add_option("--max-frames", args.max_frames, "stop after this many frames (default: all)")
       ->check(pantilt::apps::IntegerRange(1, 2147483647))
       ->default_str("");

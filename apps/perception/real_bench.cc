@@ -18,6 +18,7 @@
 #include "pantilt/perception/flowtrack.h"
 #include "pantilt/perception/mot_dev_set.h"
 #include "pantilt/perception/tracker_config.h"
+#include "cli_common.h"
 
 namespace pantilt::apps {
 namespace {
@@ -237,11 +238,7 @@ int RunRealBench(const RealBenchArgs& args) {
     all.push_back(PrintRow(r, sequences));
     if (!args.boxes_dir.empty()) WriteBoxes(r, sequences, fs::path(args.boxes_dir) / std::to_string(i));
   }
-  if (!args.json_path.empty()) {
-    std::ofstream out(args.json_path);
-    if (!out) throw std::runtime_error("cannot write '" + args.json_path + "'");
-    out << all.dump(2) << "\n";
-  }
+  if (!args.json_path.empty()) WriteFileAtomically(args.json_path, all.dump(2) + "\n");
   return 0;
 }
 

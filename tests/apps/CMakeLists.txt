@@ -32,6 +32,10 @@ add_test(NAME follow_track_eval.end_to_end
 # Every program's bad invocations (exit code, first stderr line, nothing left behind): seconds.
 add_test(NAME programs.bad_invocations
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad_invocations_test.sh $<TARGET_FILE_DIR:follow_sim>)
+# --help of every program apps/ builds: required flags named, every default shown (a second).
+add_test(NAME programs.help
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/help_test.sh $<TARGET_FILE_DIR:follow_sim>
+                 ${PROJECT_SOURCE_DIR}/apps)
 # The Slurm job-array templates on a one-node cluster the test starts itself (skipped, exit 77,
 # only where the daemons cannot run).
 add_test(NAME slurm.campaign

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Bad invocations of every program, one row each: the exit code, a pattern the first line of
 # stderr must match (it names the flag, file:line or key to blame), and the output the refused
-# run must not leave behind. Every row fails before any simulation starts, so the whole table
-# takes seconds. Exit codes: 1 = the program's own error; 105 = a flag's value is refused
-# (CLI11 ValidationError); 106 = a required flag is missing; 108 = two flags exclude each other.
+# run must not leave behind. Every row of the first table fails before any simulation starts;
+# the staging rows below run a few simulated seconds at most, so the whole script takes seconds.
+# (--help of every program: help_test.sh.) Exit codes: 1 = the program's own error; 105 = a
+# flag's value is refused (CLI11 ValidationError); 106 = a required flag is missing; 108 = two
+# flags exclude each other.
 set -uo pipefail
 bin="$1"
 tmp="$(mktemp -d)"
@@ -167,9 +169,88 @@ expect robot-input-aspect 1 "--input: 640x480 input, 1920x1080 .*another aspect 
   "$robot" --input "$tmp/cam.avi" --dry-run --set camera.width_px=1920 --set camera.height_px=1080 \
   --set camera.fx_px=600 --out "$o"
 
-# --- --help shows the defaults ---
-"$sim" --help | grep -Eq -- "--controller [^ ]*=servo" || { echo "FAIL: follow_sim --help hides defaults" >&2; failures=$((failures + 1)); }
-"$cmp" --help | grep -Eq -- "--out TEXT REQUIRED" || { echo "FAIL: follow_compare --help hides REQUIRED" >&2; failures=$((failures + 1)); }
+# --- A run that fails after it wrote some of its outputs leaves none of them ---
+# Each program is made to fail at its last step: one of its result files is a folder, so that
+# file cannot be written after the others were. Staged outputs are renamed only when every one
+# of them is complete; written in place, the files before it would be left looking like a result.
+# expect_no_result NAME PATTERN OUT_DIR FILES... -- COMMAND...: COMMAND fails, stderr matches
+# PATTERN somewhere, and none of FILES (relative to OUT_DIR) nor a temporary .*.tmp exists.
+expect_no_result() {
+  local name="$1" pattern="$2" dir="$3"
+  shift 3
+  local files=()
+  while [ "$1" != "--" ]; do files+=("$1"); shift; done
+  shift
+  local rc=0
+  "$@" > "$tmp/stdout" 2> "$tmp/stderr" < /dev/null || rc=$?
+  if [ "$rc" -eq 0 ]; then
+    echo "FAIL $name: exit 0 although a result could not be written" >&2
+    failures=$((failures + 1))
+  elif ! grep -Eq -- "$pattern" "$tmp/stderr"; then
+    echo "FAIL $name: stderr does not match /$pattern/: $(head -n 3 "$tmp/stderr")" >&2
+    failures=$((failures + 1))
+  fi
+  for f in "${files[@]}"; do
+    if [ -e "$dir/$f" ]; then
+      echo "FAIL $name: left $dir/$f behind" >&2
+      failures=$((failures + 1))
+    fi
+  done
+  if compgen -G "$dir/.*.tmp" > /dev/null; then
+    echo "FAIL $name: left a temporary file: $(ls -a "$dir")" >&2
+    failures=$((failures + 1))
+  fi
+}
+blocked() { mkdir -p "$1/$2"; }  # a folder where the program's result file goes
+blocked "$tmp/b-sim" summary.json
+expect_no_result sim-staged "summary.json: is a folder" "$tmp/b-sim" trace.csv -- \
+  "$sim" --scenario static --duration 1 --out "$tmp/b-sim" --no-plots
+blocked "$tmp/b-cmp" report.md
+expect_no_result compare-staged "report.md: is a folder" "$tmp/b-cmp" results.csv -- \
+  "$cmp" --scenarios static --duration 1 --out "$tmp/b-cmp" --no-plots --no-progress
+blocked "$tmp/b-soak" soak.md
+expect_no_result soak-staged "soak.md: is a folder" "$tmp/b-soak" soak.csv -- \
+  "$soak" --runs 1 --duration 1 --out "$tmp/b-soak" --no-progress
+blocked "$tmp/b-faults" faults.md
+expect_no_result faults-staged "faults.md: is a folder" "$tmp/b-faults" faults.csv -- \
+  "$bin/follow_faults" --scenario static --cases none --duration 1 --out "$tmp/b-faults"
+blocked "$tmp/b-robot" summary.json
+expect_no_result robot-staged "summary.json: is a folder" "$tmp/b-robot" trace.csv control.csv \
+  frames.csv -- "$robot" --input "$tmp/cam.avi" --dry-run --duration 0.5 --video "$tmp/b-overlay.avi" \
+  --out "$tmp/b-robot"
+[ -e "$tmp/b-overlay.avi" ] && { echo "FAIL robot-staged: left the video of a failed run" >&2; failures=$((failures + 1)); }
+compgen -G "$tmp/.b-overlay*" > /dev/null && { echo "FAIL robot-staged: left a temporary video" >&2; failures=$((failures + 1)); }
+blocked "$tmp/b-track" summary.json
+expect_no_result track-staged "summary.json: is a folder" "$tmp/b-track" boxes.csv -- \
+  "$bin/follow_track" --input "$tmp/cam.avi" --init 300,150,40,120 --max-frames 2 --out "$tmp/b-track"
+
+# --- A rerun clears the outputs of the earlier run that the new one does not make ---
+# follow_compare: the earlier matrix's overlay of a scenario no longer compared, and its run
+# folders, go; a file follow_compare did not write stays.
+"$cmp" --scenarios static,line --duration 1 --out "$tmp/re-cmp" --no-plots --no-progress > /dev/null 2>&1 \
+  || { echo "FAIL: first comparison failed" >&2; failures=$((failures + 1)); }
+touch "$tmp/re-cmp/line.png" "$tmp/re-cmp/notes.png"  # as if plot_compare.py had drawn line
+"$cmp" --scenarios static --duration 1 --out "$tmp/re-cmp" --no-plots --no-progress > /dev/null 2>&1 \
+  || { echo "FAIL: second comparison failed" >&2; failures=$((failures + 1)); }
+for stale in line.png runs/line; do
+  [ -e "$tmp/re-cmp/$stale" ] && { echo "FAIL compare-rerun: stale $stale left beside the new results" >&2; failures=$((failures + 1)); }
+done
+grep -q "^line," "$tmp/re-cmp/results.csv" && { echo "FAIL compare-rerun: results.csv still lists line" >&2; failures=$((failures + 1)); }
+[ -e "$tmp/re-cmp/notes.png" ] || { echo "FAIL compare-rerun: removed notes.png, a file it did not write" >&2; failures=$((failures + 1)); }
+[ -s "$tmp/re-cmp/runs/static/servo/seed1/summary.json" ] || { echo "FAIL compare-rerun: no new run" >&2; failures=$((failures + 1)); }
+# A results.csv that follow_compare did not write is refused, not overwritten.
+mkdir -p "$tmp/foreign" && echo "mine" > "$tmp/foreign/results.csv"
+expect compare-foreign-results 1 "results.csv was not written by follow_compare" - -- \
+  "$cmp" --scenarios static --duration 1 --out "$tmp/foreign" --no-plots --no-progress
+grep -qx mine "$tmp/foreign/results.csv" || { echo "FAIL compare-foreign-results: overwrote it" >&2; failures=$((failures + 1)); }
+# follow_tune --no-plots: the Pareto plot of an earlier sweep goes.
+mkdir -p "$tmp/re-tune" && touch "$tmp/re-tune/pareto.png"
+printf 'controller: servo\nscenarios: [static]\nset: {duration_s: 3}\nparameters:\n  controller.servo.K1: {values: [1, 2]}\n' \
+  > "$tmp/spec-short.yaml"
+"$tune" --spec "$tmp/spec-short.yaml" --out "$tmp/re-tune" --no-plots --no-progress > /dev/null 2>&1 \
+  || { echo "FAIL: short sweep failed" >&2; failures=$((failures + 1)); }
+[ -e "$tmp/re-tune/pareto.png" ] && { echo "FAIL tune-rerun: stale pareto.png beside a new best.yaml" >&2; failures=$((failures + 1)); }
+[ -s "$tmp/re-tune/best.yaml" ] || { echo "FAIL tune-rerun: no best.yaml" >&2; failures=$((failures + 1)); }
 
 # --- every program answers --version ---
 for p in follow_sim follow_compare follow_tune follow_soak follow_faults follow_robot follow_track \

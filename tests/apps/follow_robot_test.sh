@@ -42,7 +42,8 @@ awk -F, 'NR > 1 && ($14 > 0.8001 || $14 < -0.8001) {bad = 1} END {exit bad}' "$o
 grep -q '"stopped_by_signal": false' "$out/robot/summary.json" || fail "summary.json"
 grep -q '"final_stop_sent": true' "$out/robot/summary.json" || fail "the final stop of a healthy run not confirmed"
 # A bus that vanishes mid-run: the final stop cannot reach it, and the program says so (exit 1).
-# The emulator is killed once the run is under way (control.csv growing), not after a fixed
+# The emulator is killed once the run is under way (control.csv growing under its temporary
+# name; it is renamed when the run ends), not after a fixed
 # time: on a loaded host the start-up alone can take longer than any fixed time.
 "$bin_dir/dxl_bus_emulator" --ids 1,2 --wheel-ids 3,4 --link "$out/dxl" --duration 60 \
   > "$out/emulator.log" 2>&1 &
@@ -52,7 +53,7 @@ for _ in $(seq 100); do [ -e "$out/dxl" ] && break; sleep 0.05; done
   --out "$out/lost" > /dev/null 2> "$out/lost.err" &
 lost_run=$!
 for _ in $(seq 600); do
-  [ -f "$out/lost/control.csv" ] && [ "$(wc -l < "$out/lost/control.csv")" -gt 20 ] && break
+  [ -f "$out/lost/.control.csv.tmp" ] && [ "$(wc -l < "$out/lost/.control.csv.tmp")" -gt 20 ] && break
   sleep 0.05
 done
 kill -KILL "$emulator" 2>/dev/null || true
@@ -68,7 +69,7 @@ grep -q "bring-up: head at the start pose" "$out/lost.err" || fail "no bring-up 
   --out "$out/interrupted" > /dev/null 2>&1 &
 robot=$!
 for _ in $(seq 400); do
-  [ -f "$out/interrupted/control.csv" ] && [ "$(wc -l < "$out/interrupted/control.csv")" -gt 10 ] && break
+  [ -f "$out/interrupted/.control.csv.tmp" ] && [ "$(wc -l < "$out/interrupted/.control.csv.tmp")" -gt 10 ] && break
   sleep 0.05
 done
 kill -INT "$robot"
