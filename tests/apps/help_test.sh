@@ -9,6 +9,7 @@ set -uo pipefail
 bin="$1"
 apps_src="$2"
 failures=0
+checked=0
 fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
 
 programs=(follow_sim follow_compare follow_tune follow_soak follow_robot follow_faults follow_track
@@ -26,8 +27,8 @@ done < <(grep -rhoE "add_executable\(\s*[A-Za-z0-9_]+" --include=CMakeLists.txt 
 check_help() {
   local name="$1"
   shift
-  local text rc=0
-  text="$("$@" --help 2>&1)" || rc=$?
+  local rc=0
+  text="$("$@" --help 2>&1)" || rc=$?  # global: the caller lists subcommands from it
   if [ "$rc" -ne 0 ]; then
     fail "$name --help: exit $rc"
     return
@@ -94,10 +95,10 @@ for p in "${programs[@]}"; do
   fi
   check_help "$p" "$bin/$p"
   # Subcommands, listed under "Subcommands:" in the program's help.
-  while read -r sub; do
-    [ -n "$sub" ] && check_help "$p $sub" "$bin/$p" "$sub"
-  done < <("$bin/$p" --help 2>/dev/null | awk '/^Subcommands:$/ {s = 1; next} /^[^ ]/ {s = 0} s && /^  [a-z]/ {print $1}')
+  subs="$(awk '/^Subcommands:$/ {s = 1; next} /^[^ ]/ {s = 0} s && /^  [a-z]/ {print $1}' <<< "$text")"
+  checked=$((checked + 1))
+  for sub in $subs; do check_help "$p $sub" "$bin/$p" "$sub"; checked=$((checked + 1)); done
 done
 
 [ "$failures" -eq 0 ] || { echo "$failures --help check(s) failed" >&2; exit 1; }
-echo "--help: ${#programs[@]} programs show their required flags and every default"
+echo "--help: ${#programs[@]} programs, $checked helps with their subcommands': required flags named, every default shown"
