@@ -101,4 +101,4 @@ for p in "${programs[@]}"; do
 done
 
 [ "$failures" -eq 0 ] || { echo "$failures --help check(s) failed" >&2; exit 1; }
-echo "--help: ${#programs[@]} programs, $checked helps with their subcommands': required flags named, every default shown"
+echo "--help of ${#programs[@]} programs and their subcommands ($checked in all): required flags named, every default shown"
