@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <set>
 #include <thread>
 
 #include "pantilt/drivers/control_table.h"
@@ -122,7 +123,10 @@ std::string ExplainRefusal(drv::DxlBus& bus, uint8_t id, const xs::Field& field,
 
 int Scan(const std::string& port, const std::vector<int>& bauds, double margin_s, int first, int last,
          bool each) {
-  size_t total = 0;
+  // A servo answers at one baud rate; the same id at several means one servo counted again (the
+  // emulator without --baud answers at any rate), so servos are counted by id.
+  std::set<int> ids;
+  std::vector<int> answering_bauds;
   for (int baud : bauds) {
     drv::SerialPort serial({port, baud});
     const drv::Status opened = serial.Open();
@@ -132,7 +136,10 @@ int Scan(const std::string& port, const std::vector<int>& bauds, double margin_s
     std::vector<drv::DxlBus::PingInfo> found;
     if (each) {
       found = bus.Scan(static_cast<uint8_t>(first), static_cast<uint8_t>(last), [&](uint8_t id) {
-        std::fprintf(stderr, "\rscanning at %d bd: id %3d of %d-%d", baud, id, first, last);
+        // Redrawn in place on a terminal only: a log file gets the one line below per rate.
+        if (pantilt::apps::StderrIsTerminal()) {
+          std::fprintf(stderr, "\rscanning at %d bd: id %3d of %d-%d", baud, id, first, last);
+        }
       });
     } else {
       found = bus.BroadcastPing();
@@ -145,9 +152,17 @@ int Scan(const std::string& port, const std::vector<int>& bauds, double margin_s
       std::printf("%7d bd  id %3d  %-12s firmware %d%s\n", baud, info.id, xs::ModelName(info.model_number).c_str(),
                   info.firmware, dxl::HasAlert(info.error) ? "  ALERT (hardware error latched)" : "");
     }
-    total += found.size();
+    for (const auto& info : found) ids.insert(info.id);
+    if (!found.empty()) answering_bauds.push_back(baud);
   }
-  std::printf("%zu servo(s) found\n", total);
+  std::printf("%zu servo(s) found\n", ids.size());
+  if (answering_bauds.size() > 1) {
+    std::string rates;
+    for (int b : answering_bauds) rates += (rates.empty() ? "" : ", ") + std::to_string(b);
+    std::printf("note: servos answered at %zu baud rates (%s); a real servo answers at one (an "
+                "emulator without --baud answers at any)\n",
+                answering_bauds.size(), rates.c_str());
+  }
   return 0;
 }
 

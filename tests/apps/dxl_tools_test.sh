@@ -105,4 +105,19 @@ if "$bin_dir/follow_sim" --scenario static --duration 1 --drivers dynamixel --po
   --out "$out/silent" --no-plots > /dev/null 2> "$out/silent.err"; then fail "follow_sim ran on a silent bus"; fi
 grep -q "at 57600 bd ids 1, 2, 3, 4 answer (the factory default)" "$out/silent.err" \
   || fail "the baud probe did not name 57600: $(cat "$out/silent.err")"
+kill -INT "$emulator"
+wait "$emulator" || true
+emulator=""
+
+# An emulator without --baud answers at every rate: the scan counts its 4 servos once, says so,
+# and in a log file draws no carriage returns (one line per rate).
+"$bin_dir/dxl_bus_emulator" --ids 1,2 --wheel-ids 3,4 --link "$link" --duration 30 \
+  > "$out/emulator.log" 2>&1 &
+emulator=$!
+wait_for "$link" || fail "the third emulator did not create $link"
+tool scan --each --first 1 --last 4 > "$out/any.txt" 2> "$out/any.err" || fail "scan of any-rate bus failed"
+grep -q "^4 servo(s) found" "$out/any.txt" || fail "the same servos counted at every rate: $(cat "$out/any.txt")"
+grep -q "^note: servos answered at 6 baud rates" "$out/any.txt" || fail "no note of the rates: $(cat "$out/any.txt")"
+grep -q $'\r' "$out/any.err" && fail "scan --each drew carriage returns into a log file"
+[ "$(wc -l < "$out/any.err")" -eq 6 ] || fail "expected one progress line per rate: $(cat "$out/any.err")"
 echo "dxl tools end-to-end: all checks passed"
