@@ -1,6 +1,8 @@
 #include "pantilt/sim/lost_accounting.h"
 
 #include <cmath>
+#include <sstream>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -107,6 +109,34 @@ TEST(LostAccounting, TooCloseToFrameIsOutOfReach) {
   EXPECT_TRUE(ViewAt(tr.scenario, tr.rows[0], nullptr).out_of_reach);
   tr.rows[0].human_x_m = 2.0;
   EXPECT_FALSE(ViewAt(tr.scenario, tr.rows[0], nullptr).out_of_reach);
+}
+
+// Boxes the re-acquisition gate refused are counted from the trace's diagnostics into the
+// metrics, summary.json's refused_boxes and trace.csv's box_refused column; the steps stay lost.
+TEST(LostAccounting, RefusedBoxesAreCountedAndReported) {
+  Trace tr;
+  tr.Add(10, 0.0, false);
+  tr.Add(6, 0.0, true);
+  tr.rows[12].diagnostics.box_refused = true;
+  tr.rows[14].diagnostics.box_refused = true;
+  tr.Add(4, 0.0, false);
+  EXPECT_EQ(AccountLostTime(tr.scenario, tr.rows).refused_boxes, 2);
+  const Metrics m = ComputeMetrics(tr.scenario, tr.rows, false);
+  EXPECT_EQ(m.refused_boxes, 2);
+  const auto controller = MakeController("servo", tr.scenario);
+  const auto j = nlohmann::json::parse(SummaryJson(tr.scenario, *controller, 1, m));
+  EXPECT_EQ(j["metrics"]["refused_boxes"], 2);
+  std::ostringstream csv;
+  robot::WriteTraceCsv(tr.rows, csv);
+  std::istringstream lines(csv.str());
+  std::string header, row;
+  std::getline(lines, header);
+  const std::string column = ",box_refused";
+  ASSERT_NE(header.find(column), std::string::npos) << header;
+  // box_refused is the last column (no bystanders): row 12's ends in 1.
+  for (int i = 0; i <= 12; ++i) std::getline(lines, row);
+  EXPECT_EQ(row.back(), '1') << row;
+  EXPECT_EQ(header.substr(header.size() - column.size()), column);
 }
 
 TEST(LostAccounting, NoSamplesGiveNullNotZero) {
