@@ -2,6 +2,7 @@ add_library(pantilt_models
   src/body.cc
   src/camera.cc
   src/data_paths.cc
+  src/frames.cc
   src/motor_model.cc)
 add_library(pantilt::models ALIAS pantilt_models)
 target_include_directories(pantilt_models PUBLIC

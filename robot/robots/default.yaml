@@ -20,7 +20,13 @@ camera:
 target:
   H_px: 100                      # desired half box height (eq6): about 1.7 m to a 1.8 m person
 robot:
-  mount_height_m: 0.7            # optical centre above the ground
+  mount_height_m: 0.7            # optical centre above the ground at tilt 0
+  # The paper's rig: the optical centre on both joint axes, straight above the wheel midpoint.
+  # On a real head measure these (robot/README.md, "The camera mount"): the pan axis from the
+  # wheel midpoint (forward, left) and the optical centre from the tilt axis at tilt 0 (along
+  # the optical axis, up), in metres.
+  mount_offsets: {pan_axis_forward_m: 0, pan_axis_left_m: 0, optical_forward_m: 0,
+                  optical_up_m: 0}
   initial: {x_m: 0, y_m: 0, theta_rad: 0, pan_rad: 0, tilt_rad: 0}
   base_speed: {max_rate: 0.8, max_accel: 1.0, time_constant_s: 0.05, latency_s: 0.02,
                command_resolution: 0}

@@ -23,7 +23,16 @@ camera:
 target:
   H_px: 250                      # about 1.9 m to a 1.8 m person with this lens
 robot:
-  mount_height_m: 0.35           # optical centre above the ground
+  mount_height_m: 0.35           # optical centre above the ground at tilt 0
+  mount_offsets:
+    # The head stands where the Burger carries its LDS, on the top plate's centre, 32 mm behind
+    # the wheel axle (turtlebot3_burger.urdf: scan_joint at x = -0.032 m, y = 0).
+    pan_axis_forward_m: -0.032
+    pan_axis_left_m: 0
+    # The Pi Camera's lens from the tilt servo's axis depends on the bracket: measure it at tilt
+    # 0 (along the optical axis, and up) and put it here; 0 until then.
+    optical_forward_m: 0
+    optical_up_m: 0
   base_speed: {max_rate: 0.22, max_accel: 0.5}   # TurtleBot3 Burger: 0.22 m/s
   base_yaw: {max_rate: 2.84, max_accel: 3.0}     # and 2.84 rad/s
   pan:

@@ -140,6 +140,7 @@ void RobotConfig::Derive() {
   controller.drift.model = model;
   controller.height.camera = camera;
   controller.height.mount_height_m = rig.mount_height_m;
+  controller.height.mount_offsets = rig.mount_offsets;
   if (!bus.command_timeout_given) bus.safety.command_timeout_s = DefaultCommandTimeout_s(control_hz);
   if (!bus.watchdog_given) bus.safety.bus_watchdog_s = DefaultBusWatchdog_s(control_hz);
 }
@@ -153,6 +154,11 @@ bool RobotConfig::IsValid(std::string* error) const {
   if (!distortion.IsValid(&why)) return Fail(error, "camera: " + why);
   if (!(H_px > 0.0)) return Fail(error, "target.H_px must be positive");
   if (!(rig.mount_height_m > 0.0)) return Fail(error, "robot.mount_height_m must be positive");
+  if (!rig.mount_offsets.IsValid(&why)) return Fail(error, "robot.mount_offsets." + why);
+  if (!(rig.mount_height_m - rig.mount_offsets.optical_up_m > 0.0)) {
+    return Fail(error, "robot.mount_offsets.optical_up_m puts the tilt axis below the ground "
+                       "(robot.mount_height_m is the optical centre's height at tilt 0)");
+  }
   for (const models::MotorModel::Options* m : rig.Motors()) {
     if (!m->IsValid(&why)) return Fail(error, "robot motor: " + why);
   }
@@ -170,6 +176,16 @@ bool RobotConfig::IsValid(std::string* error) const {
                                        rig.mount_height_m);
   } catch (const std::invalid_argument& e) {
     return Fail(error, e.what());
+  }
+  // eq10 at every tilt: a lens ahead of the tilt axis rises as the head tilts up, and must stay
+  // below the assumed person's centre.
+  const double max_rise_m = models::MaxLensRise_m(rig.mount_offsets, rig.tilt.min_position,
+                                                  rig.tilt.max_position);
+  if (!(rig.mount_height_m + max_rise_m <
+        models::PersonBody{controller.assumed_person_height_m}.centre_height_m())) {
+    return Fail(error, "robot.mount_offsets: within the tilt limits the optical centre rises to " +
+                           std::to_string(rig.mount_height_m + max_rise_m) +
+                           " m, not below the assumed person's centre");
   }
   const auto& c = controller;
   if (!c.servo.IsValid(&why)) return Fail(error, "controller.servo: " + why);
@@ -229,6 +245,7 @@ models::ImageErrorModel ControllerModelFor(const RobotConfig& r) {
   m.H_px = r.H_px;
   m.height = models::HeightConstraint::FromBody(
       models::PersonBody{r.controller.assumed_person_height_m}, r.rig.mount_height_m);
+  m.mount = r.rig.mount_offsets;
   return m;
 }
 

@@ -98,6 +98,12 @@ void ReadWheels(ConfigSection s, RobotConfig* config, Reader& r) {
 
 void ReadRobot(ConfigSection s, RobotConfig* config, Reader& r) {
   r.Number(s, "mount_height_m", PANTILT_FIELD(rig.mount_height_m));
+  ConfigSection offsets = s.Section("mount_offsets");
+  r.Number(offsets, "pan_axis_forward_m", PANTILT_FIELD(rig.mount_offsets.pan_axis_forward_m));
+  r.Number(offsets, "pan_axis_left_m", PANTILT_FIELD(rig.mount_offsets.pan_axis_left_m));
+  r.Number(offsets, "optical_forward_m", PANTILT_FIELD(rig.mount_offsets.optical_forward_m));
+  r.Number(offsets, "optical_up_m", PANTILT_FIELD(rig.mount_offsets.optical_up_m));
+  offsets.RejectUnknownKeys();
   ConfigSection init = s.Section("initial");
   r.Number(init, "x_m", PANTILT_FIELD(rig.initial.x_m));
   r.Number(init, "y_m", PANTILT_FIELD(rig.initial.y_m));

@@ -233,6 +233,14 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
                  {"cx_px", s.camera.cx_px},       {"cy_px", s.camera.cy_px},
                  {"width_px", s.camera.width_px}, {"height_px", s.camera.height_px},
                  {"mount_height_m", s.rig.mount_height_m}};
+  // Only a mount with offsets says so: a run on the paper's rig writes what it always wrote.
+  const models::MountOffsets& offsets = s.rig.mount_offsets;
+  if (!offsets.IsZero()) {
+    j["camera"]["mount_offsets"] = {{"pan_axis_forward_m", offsets.pan_axis_forward_m},
+                                    {"pan_axis_left_m", offsets.pan_axis_left_m},
+                                    {"optical_forward_m", offsets.optical_forward_m},
+                                    {"optical_up_m", offsets.optical_up_m}};
+  }
   // What a plot of the run needs to draw besides the trace: the hard limits and the world.
   const control::CommandLimits limits = CommandLimitsFor(s);
   j["limits"] = {{"pan_min_rad", limits.pan_min_rad},

@@ -166,7 +166,7 @@ bool Scenario::IsValid(std::string* error) const {
     if (!other.trajectory.IsValid(&why)) return fail("others: trajectory: " + why);
   }
   if (!sensor.IsValid(&why)) return fail("sensor: " + why);
-  const Eigen::Vector3d camera_start(init.x_m, init.y_m, rig.mount_height_m);
+  const Eigen::Vector3d camera_start = models::CameraCentreInWorld(init, rig.mount());
   for (std::size_t i = 0; i < occluders.size(); ++i) {
     const std::string which = "world.occluders[" + std::to_string(i) + "]: ";
     if (!occluders[i].IsValid(&why)) return fail(which + why);

@@ -136,7 +136,7 @@ WorldRoom ReadRoom(ConfigSection s, const RigSpec& rig) {
 
 void ReadWorld(ConfigSection s, Scenario* scenario) {
   const RigSpec& rig = scenario->rig;
-  const Eigen::Vector3d camera_start(rig.initial.x_m, rig.initial.y_m, rig.mount_height_m);
+  const Eigen::Vector3d camera_start = models::CameraCentreInWorld(rig.initial, rig.mount());
   for (const ConfigSection& o : s.List("occluders")) {
     scenario->occluders.push_back(ReadOccluder(o));
     // The simulator has no collisions; a camera starting inside a box would see nothing at all.

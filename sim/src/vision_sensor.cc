@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "pantilt/models/frames.h"
 #include "pantilt/perception/frame_renderer.h"
 #include "pantilt/perception/track_pipeline.h"
 #include "pantilt/sim/simulator.h"
@@ -98,8 +99,15 @@ struct VisionSensor::Impl {
 
   Measurement Measure(const WorldState& w, std::uint64_t frame_index) {
     Populate(w);
+    // The renderer puts the optical centre at (x, y, mount height) straight above the pose it
+    // is given; with the mount's offsets that point is elsewhere, so hand it the optical
+    // centre's own position (the camera's orientation depends on the angles only).
+    const Eigen::Vector3d centre_m = models::CameraCentreInWorld(w.rig, scenario.rig.mount());
+    models::RigPose<double> at_centre = w.rig;
+    at_centre.x_m = centre_m.x();
+    at_centre.y_m = centre_m.y();
     perception::RenderedFrame frame =
-        renderer.Render(scene, scenario.camera, w.rig, scenario.rig.mount_height_m, frame_index);
+        renderer.Render(scene, scenario.camera, at_centre, centre_m.z(), frame_index);
     const perception::TrackPipelineResult r = pipeline.Update(frame.bgr);
     Measurement m;
     m.score = r.score;

@@ -10,6 +10,7 @@
 #include "pantilt/drivers/control_table.h"
 #include "pantilt/drivers/dxl_emulator.h"
 #include "pantilt/drivers/dynamixel.h"
+#include "pantilt/drivers/protocol.h"
 #include "pantilt/drivers/transport.h"
 
 namespace pantilt::drivers {
@@ -191,6 +192,82 @@ TEST_F(BringUpTest, ATimeoutReportsThePoseActuallyHeld) {
   DxlBus::PingInfo info;
   ASSERT_TRUE(bus_->Ping(1, &info).ok());  // the handshake: the zero command was applied
   EXPECT_EQ(emulator_->RegisterValue(1, xs::kGoalVelocity), 0);
+}
+
+// Between the host and the bus: a servo that acknowledges a write to one register but keeps
+// at most `max_value` there (as a firmware that clamps a limit does). The rewritten packet is a
+// valid one, so the servo answers Ok and only the read-back can tell.
+class ClampingTransport final : public Transport {
+ public:
+  ClampingTransport(Transport* inner, uint8_t id, uint16_t address, int32_t max_value)
+      : inner_(inner), id_(id), address_(address), max_value_(max_value) {}
+
+  Status Open() override { return inner_->Open(); }
+  void Close() override { inner_->Close(); }
+  bool is_open() const override { return inner_->is_open(); }
+  Status Write(const dxl::Bytes& bytes) override {
+    // FF FF FD 00, id, length (2), instruction, parameters (stuffed), CRC (2).
+    constexpr size_t kInstruction = 7;
+    if (bytes.size() < kInstruction + 3 || bytes[4] != id_ ||
+        bytes[kInstruction] != static_cast<uint8_t>(dxl::Instruction::kWrite)) {
+      return inner_->Write(bytes);
+    }
+    const dxl::Bytes params =
+        dxl::Unstuff(dxl::Bytes(bytes.begin() + kInstruction + 1, bytes.end() - 2));
+    if (params.size() < 3 || dxl::ReadLe(params.data(), 2) != address_) return inner_->Write(bytes);
+    const size_t size = params.size() - 2;
+    const int32_t value = dxl::SignExtend(dxl::ReadLe(params.data() + 2, size), size);
+    if (value <= max_value_) return inner_->Write(bytes);
+    ++clamped_;
+    dxl::Bytes data;
+    dxl::AppendLe(&data, static_cast<uint32_t>(max_value_), size);
+    return inner_->Write(dxl::EncodeWrite(id_, address_, data));
+  }
+  Status Read(double timeout_s, dxl::Bytes* out) override { return inner_->Read(timeout_s, out); }
+  void FlushInput() override { inner_->FlushInput(); }
+  int baud_bps() const override { return inner_->baud_bps(); }
+
+  int clamped() const { return clamped_; }
+
+ private:
+  Transport* inner_;
+  uint8_t id_;
+  uint16_t address_;
+  int32_t max_value_;
+  int clamped_ = 0;
+};
+
+// Modes and limits are written with torque off and read back; a register that reads back
+// another value than written stops the bring-up, naming the servo and the field, and torque
+// never goes on.
+TEST_F(BringUpTest, AVelocityLimitTheServoDoesNotTakeFailsTheStartBeforeTorque) {
+  Build(0, 1000000);
+  // The tilt servo keeps at most 100 units (22.9 rpm) of Velocity Limit; the head asks for more.
+  ClampingTransport clamping(port_.get(), 2, xs::kVelocityLimit, 100);
+  DxlBus bus(&clamping, DxlBus::Options{0.2});
+  DynamixelPanTilt::Options o;
+  o.mode = DynamixelPanTilt::JointMode::kVelocity;
+  o.limits.pan = {-1.0, 1.0, 2.0, 8.0};
+  o.limits.tilt = {-0.5, 0.8, 6.0, 8.0};  // 6 rad/s: 57 rpm, 250 units
+  DynamixelPanTilt head(&bus, o);
+  const Status start = head.Start(t_s_);
+  ASSERT_FALSE(start.ok());
+  EXPECT_EQ(clamping.clamped(), 1);
+  EXPECT_EQ(start.kind(), ErrorKind::kServoError) << start.ToString();
+  EXPECT_EQ(start.message(),
+            "servo 2 (tilt) start-up: servo 2: velocity_limit reads back 100, wrote 251");
+  EXPECT_EQ(emulator_->RegisterValue(2, xs::kVelocityLimit), 100);
+  // Nothing after the failed register was configured, and torque stays off on both servos.
+  const Status torque = head.SetTorque(t_s_, true);
+  EXPECT_EQ(torque.kind(), ErrorKind::kNotReady) << torque.ToString();
+  EXPECT_EQ(emulator_->RegisterValue(1, xs::kTorqueEnable), 0);
+  EXPECT_EQ(emulator_->RegisterValue(2, xs::kTorqueEnable), 0);
+
+  // The same servo without the clamp: the same start succeeds (the test's rig is sound).
+  DxlBus direct(port_.get(), DxlBus::Options{0.2});
+  DynamixelPanTilt healthy(&direct, o);
+  const Status again = healthy.Start(t_s_);
+  EXPECT_TRUE(again.ok()) << again.ToString();
 }
 
 }  // namespace

@@ -23,22 +23,25 @@ PersonHeightEstimator::Options OptionsFor(const sim::Scenario& s) {
   return o;
 }
 
+// A mount with offsets (the estimator's forward model must place the camera as the world does).
+const models::CameraMount kMount{0.7, {0.12, -0.03, 0.05, 0.04}};
+
 TEST(PredictBoxFeatures, MatchesTheGroundTruthProjection) {
   const models::PinholeCamera camera;
   models::RigPose<double> rig{0.3, -0.2, 0.4, 0.2, 0.25};
   models::PersonBody body;
   body.height_m = 1.65;
   models::PersonImage<double> truth;
-  ASSERT_TRUE(models::ProjectPerson(camera, 0.7, rig, 2.5, 1.0, body, &truth));
+  ASSERT_TRUE(models::ProjectPerson(camera, kMount, rig, 2.5, 1.0, body, &truth));
   const double ground[2] = {2.5, 1.0};
   double f[3];
-  ASSERT_TRUE(PredictBoxFeatures(camera, 0.7, rig, 1.65, ground, 3.0, f));
+  ASSERT_TRUE(PredictBoxFeatures(camera, kMount, rig, 1.65, ground, 3.0, f));
   EXPECT_DOUBLE_EQ(f[0], truth.u_px);
   EXPECT_NEAR(f[1], truth.v_px + 3.0, 1e-9);
   EXPECT_NEAR(f[2], truth.v2_px + 3.0, 1e-9);
   // Behind the camera: no image.
   const double behind[2] = {-3.0, -1.0};
-  EXPECT_FALSE(PredictBoxFeatures(camera, 0.7, rig, 1.65, behind, 0.0, f));
+  EXPECT_FALSE(PredictBoxFeatures(camera, kMount, rig, 1.65, behind, 0.0, f));
 }
 
 // The solver differentiates PredictBoxFeatures with Jets; check those derivatives.
@@ -57,7 +60,7 @@ TEST(PredictBoxFeatures, JetDerivativesMatchCentralDifferences) {
                           rig.y_m + dist * std::sin(psi), rng.Uniform(-20, 20)};
     const Jet h(x0[0], 0), g[2] = {Jet(x0[1], 1), Jet(x0[2], 2)}, b(x0[3], 3);
     Jet fj[3];
-    if (!PredictBoxFeatures(camera, 0.7, rig, h, g, b, fj)) continue;
+    if (!PredictBoxFeatures(camera, kMount, rig, h, g, b, fj)) continue;
     for (int j = 0; j < 4; ++j) {
       const double step = 1e-6;
       double xp[4], xm[4];
@@ -66,8 +69,8 @@ TEST(PredictBoxFeatures, JetDerivativesMatchCentralDifferences) {
       xp[j] += step;
       xm[j] -= step;
       double fp[3], fm[3];
-      ASSERT_TRUE(PredictBoxFeatures(camera, 0.7, rig, xp[0], xp + 1, xp[3], fp));
-      ASSERT_TRUE(PredictBoxFeatures(camera, 0.7, rig, xm[0], xm + 1, xm[3], fm));
+      ASSERT_TRUE(PredictBoxFeatures(camera, kMount, rig, xp[0], xp + 1, xp[3], fp));
+      ASSERT_TRUE(PredictBoxFeatures(camera, kMount, rig, xm[0], xm + 1, xm[3], fm));
       for (int i = 0; i < 3; ++i) {
         const double fd = (fp[i] - fm[i]) / (2 * step);
         EXPECT_NEAR(fj[i].v(j), fd, 1e-4 * (1.0 + std::abs(fd))) << trial << " " << i << j;

@@ -1,4 +1,7 @@
+#include <algorithm>
 #include <cmath>
+#include <string>
+#include <utility>
 
 #include <Eigen/LU>
 #include <gtest/gtest.h>
@@ -76,6 +79,53 @@ TEST(Frames, RotationIsProperForLargeAngles) {
       }
     }
   }
+}
+
+// The mount's offsets by hand: the robot heads along +Y, the head pans a quarter turn left and
+// looks straight up.
+TEST(Frames, MountOffsetsPlaceTheOpticalCentreAsDocumented) {
+  RigPose<double> rig{1.0, 2.0, M_PI / 2, M_PI / 2, M_PI / 2};
+  CameraMount mount{0.7, {0.1, 0.02, 0.05, 0.03}};
+  const Eigen::Vector3d c = CameraCentreInWorld(rig, mount);
+  // Pan axis 0.1 m ahead (+Y) and 0.02 m left (-X) of the robot origin; the camera heads along
+  // -X; looking up, the lens 0.05 m ahead of the tilt axis points up and the 0.03 m above it
+  // points back (+X), so the optical centre is 0.05 - 0.03 = 0.02 m above its tilt-0 height.
+  EXPECT_NEAR(c.x(), 1.0 - 0.02 + 0.03, 1e-12);
+  EXPECT_NEAR(c.y(), 2.0 + 0.1, 1e-12);
+  EXPECT_NEAR(c.z(), 0.7 + 0.02, 1e-12);
+  // At tilt 0 the height is mount_height_m whatever the offsets.
+  rig.beta_rad = 0.0;
+  EXPECT_DOUBLE_EQ(CameraCentreInWorld(rig, mount).z(), 0.7);
+  EXPECT_NEAR(CameraCentreInWorld(rig, mount).x(), 1.0 - 0.02 - 0.05, 1e-12);
+  // No offsets: straight above the robot origin, the same bits as the height-only form.
+  const Eigen::Vector3d plain = CameraCentreInWorld(rig, CameraMount{0.7, {}});
+  EXPECT_EQ(plain, CameraCentreInWorld(rig, 0.7));
+  EXPECT_EQ(plain, Eigen::Vector3d(1.0, 2.0, 0.7));
+}
+
+TEST(Frames, MaxLensRiseIsTheHighestOverTheTiltRange) {
+  const MountOffsets mounts[] = {{0, 0, 0.05, 0.03}, {0, 0, -0.04, 0.06}, {0, 0, 0.08, -0.02},
+                                 {0, 0, 0, 0.05},    {0, 0, 0.05, 0}};
+  for (const MountOffsets& m : mounts) {
+    for (const auto& [lo, hi] : {std::pair{-0.5, 1.0}, std::pair{-1.5, 1.5}, std::pair{0.2, 0.4}}) {
+      double sampled = -1e9;
+      for (int i = 0; i <= 20000; ++i) sampled = std::max(sampled, LensRise_m(m, lo + (hi - lo) * i / 20000.0));
+      EXPECT_NEAR(MaxLensRise_m(m, lo, hi), sampled, 1e-8) << m.optical_forward_m << " " << lo;
+    }
+  }
+}
+
+TEST(Frames, MountOffsetsOutsideAMetreOrNotFiniteAreRejectedByName) {
+  MountOffsets m;
+  std::string why;
+  EXPECT_TRUE(m.IsValid(&why));
+  m.optical_up_m = 4.0;  // centimetres typed as metres
+  EXPECT_FALSE(m.IsValid(&why));
+  EXPECT_NE(why.find("optical_up_m"), std::string::npos) << why;
+  m = MountOffsets{};
+  m.pan_axis_left_m = std::nan("");
+  EXPECT_FALSE(m.IsValid(&why));
+  EXPECT_NE(why.find("pan_axis_left_m"), std::string::npos) << why;
 }
 
 TEST(HeightConstraint, PaperDefaultsGiveLambda5And091) {

@@ -24,8 +24,8 @@ struct Scene {
 bool ErrorsOf(const Scene& s, const RigPose<double>& rig, ImageErrorState<double>* e,
               PersonImage<double>* image = nullptr) {
   PersonImage<double> img;
-  if (!ProjectPerson(s.model.camera, s.mount_height_m, rig, s.person_x_m, s.person_y_m, s.body,
-                     &img)) {
+  if (!ProjectPerson(s.model.camera, CameraMount{s.mount_height_m, s.model.mount}, rig,
+                     s.person_x_m, s.person_y_m, s.body, &img)) {
     return false;
   }
   e->e_u_px = img.u_px - s.model.camera.cx_px;
@@ -60,7 +60,10 @@ Eigen::Vector3d FiniteDifferenceRates(const Scene& s, const RigVelocity<double>&
 
 class RandomScenes {
  public:
-  explicit RandomScenes(unsigned seed) : rng_(seed) {}
+  // `mount_offsets`: every scene's camera mount has random offsets (the pan axis up to 0.2 m off
+  // the robot origin, the optical centre up to 0.1 m off the tilt axis).
+  explicit RandomScenes(unsigned seed, bool mount_offsets = false)
+      : rng_(seed), mount_offsets_(mount_offsets) {}
 
   Scene Next() {
     for (;;) {
@@ -75,6 +78,12 @@ class RandomScenes {
       s.body.height_m = U(1.5, 2.0);
       s.mount_height_m = U(0.3, 0.7);
       s.model.height = HeightConstraint::FromBody(s.body, s.mount_height_m);
+      if (mount_offsets_) {
+        s.model.mount.pan_axis_forward_m = U(-0.2, 0.2);
+        s.model.mount.pan_axis_left_m = U(-0.2, 0.2);
+        s.model.mount.optical_forward_m = U(-0.1, 0.1);
+        s.model.mount.optical_up_m = U(-0.1, 0.1);
+      }
       s.rig.x_m = U(-5, 5);
       s.rig.y_m = U(-5, 5);
       s.rig.theta_rad = U(-M_PI, M_PI);
@@ -101,12 +110,12 @@ class RandomScenes {
  private:
   double U(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng_); }
   std::mt19937_64 rng_;
+  bool mount_offsets_;
 };
 
 double Tolerance(double value) { return 1e-6 * (1.0 + std::abs(value)); }
 
-TEST(ImageDynamics, ErrorRatesMatchFiniteDifferencesOfTheForwardModel) {
-  RandomScenes scenes(7);
+void ExpectErrorRatesMatchFiniteDifferences(RandomScenes scenes) {
   for (int trial = 0; trial < 2000; ++trial) {
     const Scene s = scenes.Next();
     const RigVelocity<double> u = scenes.Inputs();
@@ -119,6 +128,56 @@ TEST(ImageDynamics, ErrorRatesMatchFiniteDifferencesOfTheForwardModel) {
           << "trial " << trial << " row " << i << " alpha " << e.alpha_rad << " beta "
           << e.beta_rad;
     }
+  }
+}
+
+TEST(ImageDynamics, ErrorRatesMatchFiniteDifferencesOfTheForwardModel) {
+  ExpectErrorRatesMatchFiniteDifferences(RandomScenes(7));
+}
+
+// The mount's lever arms: the pan axis off the robot origin, the optical centre off the tilt
+// axis (rising with the tilt, which changes eq10's lambdas).
+TEST(ImageDynamics, WithMountOffsetsErrorRatesMatchFiniteDifferencesOfTheForwardModel) {
+  ExpectErrorRatesMatchFiniteDifferences(RandomScenes(17, true));
+}
+
+TEST(ImageDynamics, WithMountOffsetsEachInputMatchesItsOwnFiniteDifference) {
+  RandomScenes scenes(19, true);
+  int yaw_differs = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Scene s = scenes.Next();
+    ImageErrorState<double> e;
+    ASSERT_TRUE(ErrorsOf(s, s.rig, &e));
+    const InteractionCoefficients<double> k = s.model.Coefficients(e);
+    const Eigen::Matrix3d m = s.model.InteractionMatrix(k);
+    // V_r, omega_r, omega_alpha, omega_beta.
+    const Eigen::Vector3d columns[4] = {m.col(0), m.col(1) + s.model.YawLever(k), m.col(1),
+                                        m.col(2)};
+    const RigVelocity<double> unit[4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+    for (int col = 0; col < 4; ++col) {
+      const Eigen::Vector3d numeric = FiniteDifferenceRates(s, unit[col]);
+      for (int row = 0; row < 3; ++row) {
+        ASSERT_NEAR(columns[col](row), numeric(row), Tolerance(numeric(row)))
+            << "trial " << trial << " input " << col << " row " << row;
+      }
+    }
+    // A pan axis off the robot origin: the base's yaw no longer moves the image as the pan does.
+    if ((columns[1] - columns[2]).norm() > 1e-3 * columns[2].norm()) ++yaw_differs;
+  }
+  EXPECT_GT(yaw_differs, 250);
+}
+
+// Without offsets the lever terms vanish and the model is the paper's rig, bit for bit.
+TEST(ImageDynamics, ZeroMountOffsetsLeaveNoLeverAndTheTiltZeroLambdas) {
+  RandomScenes scenes(23);
+  for (int trial = 0; trial < 100; ++trial) {
+    const Scene s = scenes.Next();
+    ImageErrorState<double> e;
+    ASSERT_TRUE(ErrorsOf(s, s.rig, &e));
+    const InteractionCoefficients<double> k = s.model.Coefficients(e);
+    EXPECT_TRUE(k.lever.isZero(0.0));
+    EXPECT_EQ(k.lambda1_per_m, s.model.height.lambda1_per_m);
+    EXPECT_EQ(k.lambda2_per_m, s.model.height.lambda2_per_m);
   }
 }
 
@@ -143,31 +202,37 @@ TEST(ImageDynamics, EachInteractionColumnMatchesItsOwnFiniteDifference) {
   }
 }
 
-TEST(ImageDynamics, InverseDepthFromHeightIsEq10) {
-  RandomScenes scenes(3);
+void ExpectInverseDepthIsEq10(RandomScenes scenes) {
   for (int trial = 0; trial < 300; ++trial) {
     const Scene s = scenes.Next();
     PersonImage<double> img;
     ImageErrorState<double> e;
     ASSERT_TRUE(ErrorsOf(s, s.rig, &e, &img));
+    const CameraMount mount{s.mount_height_m, s.model.mount};
     const Eigen::Vector3d centre(s.person_x_m, s.person_y_m, s.body.centre_height_m());
     const Eigen::Vector3d head(s.person_x_m, s.person_y_m, s.body.head_height_m());
-    const double z1 = WorldToCamera(s.rig, s.mount_height_m, centre).z();
-    const double z2 = WorldToCamera(s.rig, s.mount_height_m, head).z();
+    const double z1 = WorldToCamera(s.rig, mount, centre).z();
+    const double z2 = WorldToCamera(s.rig, mount, head).z();
     const double fy = s.model.camera.fy_px;
     const double cy = s.model.camera.cy_px;
-    EXPECT_NEAR(InverseDepthFromHeight(img.v_px - cy, e.beta_rad, fy, s.model.height.lambda1_per_m),
-                1.0 / z1, 1e-9);
-    EXPECT_NEAR(InverseDepthFromHeight(img.v2_px - cy, e.beta_rad, fy, s.model.height.lambda2_per_m),
-                1.0 / z2, 1e-9);
+    const double l1 = LambdaAtTilt(s.model.height.lambda1_per_m, s.model.mount, e.beta_rad);
+    const double l2 = LambdaAtTilt(s.model.height.lambda2_per_m, s.model.mount, e.beta_rad);
+    EXPECT_NEAR(InverseDepthFromHeight(img.v_px - cy, e.beta_rad, fy, l1), 1.0 / z1, 1e-9);
+    EXPECT_NEAR(InverseDepthFromHeight(img.v2_px - cy, e.beta_rad, fy, l2), 1.0 / z2, 1e-9);
     // The head's column, which the box does not measure, follows from the height model.
     EXPECT_NEAR(s.model.Coefficients(e).head_x_px, img.head_u_px - s.model.camera.cx_px, 1e-6);
   }
 }
 
-TEST(ImageDynamics, RunsOnCeresJetWithDerivativesMatchingFiniteDifferences) {
+TEST(ImageDynamics, InverseDepthFromHeightIsEq10) { ExpectInverseDepthIsEq10(RandomScenes(3)); }
+
+// The optical centre rises with the tilt: lambda at tilt beta, not the tilt-0 value.
+TEST(ImageDynamics, WithMountOffsetsInverseDepthIsEq10AtTheTiltsOwnHeight) {
+  ExpectInverseDepthIsEq10(RandomScenes(29, true));
+}
+
+void ExpectJetDerivativesMatchFiniteDifferences(RandomScenes scenes) {
   using Jet = ceres::Jet<double, 5>;
-  RandomScenes scenes(5);
   for (int trial = 0; trial < 200; ++trial) {
     const Scene s = scenes.Next();
     const RigVelocity<double> u = scenes.Inputs();
@@ -198,6 +263,14 @@ TEST(ImageDynamics, RunsOnCeresJetWithDerivativesMatchingFiniteDifferences) {
       }
     }
   }
+}
+
+TEST(ImageDynamics, RunsOnCeresJetWithDerivativesMatchingFiniteDifferences) {
+  ExpectJetDerivativesMatchFiniteDifferences(RandomScenes(5));
+}
+
+TEST(ImageDynamics, WithMountOffsetsJetDerivativesMatchFiniteDifferences) {
+  ExpectJetDerivativesMatchFiniteDifferences(RandomScenes(31, true));
 }
 
 // The paper prints Omega1 with e_v in its first factor. This test keeps the reason for the

@@ -59,6 +59,8 @@ TEST(RobotFiles, TheDefaultRigFileIsTheBuiltInDefaults) {
   EXPECT_EQ(f.distortion.coefficients, d.distortion.coefficients);
   EXPECT_EQ(f.H_px, d.H_px);
   EXPECT_EQ(f.rig.mount_height_m, d.rig.mount_height_m);
+  EXPECT_TRUE(f.rig.mount_offsets.IsZero());
+  EXPECT_TRUE(d.rig.mount_offsets.IsZero());
   ExpectSameMotor(f.rig.base_speed, d.rig.base_speed, "base_speed");
   ExpectSameMotor(f.rig.base_yaw, d.rig.base_yaw, "base_yaw");
   ExpectSameMotor(f.rig.pan, d.rig.pan, "pan");
@@ -122,6 +124,8 @@ TEST(RobotFiles, TheTurtleBotFileDescribesItsBaseAndHead) {
               1e-12);
   EXPECT_FALSE(c.distortion.IsZero());
   EXPECT_EQ(c.bus.port, "/dev/ttyUSB0");
+  EXPECT_EQ(c.rig.mount_offsets.pan_axis_forward_m, -0.032);
+  EXPECT_EQ(c.controller.servo.model.mount.pan_axis_forward_m, -0.032);
   for (const auto& name : ControllerNames()) EXPECT_NO_THROW(MakeController(name, c)) << name;
 }
 
@@ -160,6 +164,51 @@ TEST(RobotLoader, EachRuleIsReportedAtItsKey) {
   EXPECT_THAT(ErrorOf("rates: {control_hz: 20}\n", {"mpc.deadline_s=0.06"}),
               HasSubstr("robot.yaml (--set): key 'mpc.deadline_s'"));
   EXPECT_EQ(ErrorOf("rates: {control_hz: 20}\nmpc: {deadline_s: 0.04}\n"), "");
+}
+
+// The mount's offsets: read once, checked once, and they reach every model that places the camera.
+TEST(RobotConfig, MountOffsetsReachTheControllersAndTheHeightEstimator) {
+  ConfigSection root = ConfigSection::LoadString(
+      "robot:\n  mount_offsets: {pan_axis_forward_m: 0.1, pan_axis_left_m: -0.02,\n"
+      "                  optical_forward_m: 0.04, optical_up_m: 0.03}\n",
+      "robot.yaml", {});
+  RobotConfig c;
+  ReadRobotConfig(root, &c, true);
+  const models::MountOffsets& o = c.rig.mount_offsets;
+  EXPECT_EQ(o.pan_axis_forward_m, 0.1);
+  EXPECT_EQ(o.pan_axis_left_m, -0.02);
+  EXPECT_EQ(o.optical_forward_m, 0.04);
+  EXPECT_EQ(o.optical_up_m, 0.03);
+  for (const models::MountOffsets* m :
+       {&c.controller.servo.model.mount, &c.controller.mpc.problem.model.mount,
+        &c.controller.drift.model.mount, &c.controller.height.mount_offsets}) {
+    EXPECT_EQ(m->pan_axis_forward_m, 0.1);
+    EXPECT_EQ(m->optical_up_m, 0.03);
+  }
+  EXPECT_EQ(c.rig.mount().height_m, c.rig.mount_height_m);
+}
+
+TEST(RobotLoader, MountOffsetRulesAreReportedAtTheirKeys) {
+  EXPECT_THAT(ErrorOf("robot:\n  mount_offsets: {optical_forward_m: 4}\n"),
+              HasSubstr("robot.yaml:2: key 'robot.mount_offsets.optical_forward_m'"));
+  EXPECT_THAT(ErrorOf("robot:\n  mount_offsets: {optical_forward_m: 4}\n"),
+              HasSubstr("within +-1 m"));
+  EXPECT_THAT(ErrorOf("robot:\n  mount_offsets:\n    pan_axis_left_m: .nan\n"),
+              HasSubstr("robot.yaml:3: key 'robot.mount_offsets.pan_axis_left_m'"));
+  EXPECT_THAT(ErrorOf("robot:\n  mount_offsets: {lens_forward_m: 0.1}\n"),
+              HasSubstr("lens_forward_m"));
+  // The tilt axis below the ground.
+  EXPECT_THAT(ErrorOf("robot:\n  mount_height_m: 0.2\n  mount_offsets: {optical_up_m: 0.3}\n"),
+              HasSubstr("robot.yaml:3: key 'robot.mount_offsets.optical_up_m'"));
+  // Tilted up to 1 rad, a lens 0.3 m ahead of the axis rises 0.25 m: above a 1.8 m person's
+  // centre on a 0.7 m mast.
+  EXPECT_THAT(ErrorOf("robot:\n  mount_offsets: {optical_forward_m: 0.3}\n"),
+              HasSubstr("robot.yaml:2: key 'robot.mount_offsets.optical_forward_m'"));
+  EXPECT_THAT(ErrorOf("robot:\n  mount_offsets: {optical_forward_m: 0.3}\n"),
+              HasSubstr("not below the assumed person's centre"));
+  EXPECT_EQ(ErrorOf("robot:\n  mount_offsets: {optical_forward_m: 0.1}\n"), "");
+  EXPECT_THAT(ErrorOf("robot: {}\n", {"robot.mount_offsets.pan_axis_forward_m=2"}),
+              HasSubstr("robot.yaml (--set): key 'robot.mount_offsets.pan_axis_forward_m'"));
 }
 
 // The lens model: undistorting what the lens did gives the pinhole pixel back.

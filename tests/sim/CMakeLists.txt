@@ -4,6 +4,6 @@ pantilt_add_test_executable(sim_tests
           estimation_wiring_test.cc vision_loop_test.cc world_occluder_test.cc
           world_room_test.cc
           lost_accounting_test.cc lost_scenarios_test.cc
-          latency_loop_test.cc
+          latency_loop_test.cc mount_offsets_test.cc
           limit_check_test.cc sub_quantum_rate_test.cc
   LIBS pantilt::sim)

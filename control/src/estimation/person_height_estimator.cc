@@ -19,12 +19,16 @@ namespace {
 
 bool PositiveFinite(double x) { return std::isfinite(x) && x > 0.0; }
 
+models::CameraMount Mount(const PersonHeightEstimator::Options& o) {
+  return {o.mount_height_m, o.mount_offsets};
+}
+
 // Whitened reprojection residual of one window sample.
 struct BoxResidual {
   HeightSample sample;
   double dt_s;  // sample time minus the window's reference time
   models::PinholeCamera camera;
-  double mount_height_m;
+  models::CameraMount mount;
   double inv_std_px;
 
   template <typename T>
@@ -32,7 +36,7 @@ struct BoxResidual {
                   T* residual) const {
     const T position[2] = {ground[0] + velocity[0] * dt_s, ground[1] + velocity[1] * dt_s};
     T predicted[3];
-    if (!PredictBoxFeatures(camera, mount_height_m, sample.rig, height[0], position, offset[0],
+    if (!PredictBoxFeatures(camera, mount, sample.rig, height[0], position, offset[0],
                             predicted)) {
       return false;
     }
@@ -167,6 +171,7 @@ bool PersonHeightEstimator::Options::IsValid(std::string* error) const {
   std::string why;
   if (!camera.IsValid(&why)) return fail("camera: " + why);
   if (!PositiveFinite(mount_height_m)) return fail("mount_height_m must be > 0");
+  if (!mount_offsets.IsValid(&why)) return fail("mount offsets: " + why);
   if (!PositiveFinite(min_height_m) || !(max_height_m > min_height_m) ||
       !std::isfinite(max_height_m)) {
     return fail("need 0 < min_height_m < max_height_m");
@@ -375,7 +380,7 @@ bool PersonHeightEstimator::AppendLinearizedSample(const HeightSample& s, double
                                                    const Vector6d& theta0, const Solution& now,
                                                    std::vector<PriorRow>* rows) const {
   ceres::AutoDiffCostFunction<BoxResidual, 3, 1, 2, 2, 1> cost(new BoxResidual{
-      s, s.t_s - t0, options_.camera, options_.mount_height_m, 1.0 / pixel_std_px_});
+      s, s.t_s - t0, options_.camera, Mount(options_), 1.0 / pixel_std_px_});
   const Solution lin = FromVector(theta0);
   const double* params[4] = {&lin.height_m, lin.ground_m, lin.velocity_mps, &lin.offset_px};
   // cppcheck-suppress unassignedVariable ; Evaluate writes them through jacobians
@@ -465,7 +470,7 @@ bool PersonHeightEstimator::SolveFrom(Solution* x, double* height_std_m, int* ou
   std::vector<std::array<double, 2>> deviation(window_.size(), {0.0, 0.0});
   for (std::size_t k = 0; k < window_.size(); ++k) {
     const HeightSample& s = window_[k];
-    const BoxResidual on_track{s, s.t_s - t_ref, options_.camera, options_.mount_height_m,
+    const BoxResidual on_track{s, s.t_s - t_ref, options_.camera, Mount(options_),
                                inv_std};
     ceres::LossFunction* loss = MakeLoss(options_.loss, options_.loss_scale);
     if (!options_.smooth_path) {

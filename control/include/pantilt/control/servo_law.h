@@ -26,7 +26,8 @@ inline double BaseYawRateRule(double alpha_rad, double deadband_rad, double gain
   return std::abs(alpha_rad) < deadband_rad ? 0.0 : gain_per_s * alpha_rad;
 }
 
-// c1-c3 by Cramer's rule on the 3x3 system M [V, omega_alpha, omega_beta] = -K e - M_w omega_r.
+// c1-c3 by Cramer's rule on the 3x3 system M [V, omega_alpha, omega_beta] = -K e - (M_w + Y) omega_r
+// (Y: the mount's yaw lever, zero without offsets).
 // Returns nothing when |det M| < min_abs_det (the person at the horizon, or a degenerate
 // geometry): there the law has no finite solution.
 // With `drift_pxps` (the person's own image motion) the law targets de/dt = -K e net of it, so
@@ -38,11 +39,16 @@ std::optional<models::RigVelocity<T>> SolveServoLaw(const models::ImageErrorMode
                                                     double min_abs_det,
                                                     const Eigen::Matrix<T, 3, 1>& drift_pxps =
                                                         Eigen::Matrix<T, 3, 1>::Zero()) {
-  const Eigen::Matrix<T, 3, 3> m = model.InteractionMatrix(model.Coefficients(state));
+  const models::InteractionCoefficients<T> k = model.Coefficients(state);
+  const Eigen::Matrix<T, 3, 3> m = model.InteractionMatrix(k);
+  // The base's yaw turns the camera as the pan does, and moves a pan axis that stands off the
+  // robot origin (the mount's yaw lever).
+  Eigen::Matrix<T, 3, 1> per_omega_r = m.col(1);
+  if (!model.mount.IsZero()) per_omega_r += model.YawLever(k);
   const Eigen::Matrix<T, 3, 1> rhs =
       Eigen::Matrix<T, 3, 1>(-T(gains.K1) * state.e_u_px, -T(gains.K2) * state.e_v_px,
                              -T(gains.K3) * state.e_v2_px) -
-      m.col(1) * omega_r - drift_pxps;
+      per_omega_r * omega_r - drift_pxps;
   const T det = m.determinant();
   using std::abs;
   if (!(abs(det) >= T(min_abs_det))) return std::nullopt;

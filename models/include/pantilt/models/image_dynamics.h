@@ -10,6 +10,7 @@
 
 #include "pantilt/models/body.h"
 #include "pantilt/models/camera.h"
+#include "pantilt/models/frames.h"
 
 namespace pantilt::models {
 
@@ -36,12 +37,19 @@ struct RigVelocity {
 //   de_v/dt  = lambda1 V Omega2 + C w + D w_beta
 //   de_v2/dt = lambda1 V Omega2 + C w + D w_beta - lambda2 V Omega3 - E w - F w_beta
 // with w = omega_alpha + omega_r. The head-top point's own u offset, head_x_px, is derived from
-// the height model (the paper's u2 - u0, which the box does not measure).
+// the height model (the paper's u2 - u0, which the box does not measure). A mount with offsets
+// (MountOffsets) adds its lever arms: the optical centre moves when the base yaws (the pan axis
+// off the robot origin), when the head pans or tilts (the optical centre off the joint axes),
+// and it rises with the tilt, which changes lambda1 and lambda2 (models/README.md).
 template <typename T>
 struct InteractionCoefficients {
   T Omega1, Omega2, Omega3;
   T A, B, C, D, E, F;
   T head_x_px;
+  T lambda1_per_m, lambda2_per_m;  // eq10's lambdas at this tilt (LambdaAtTilt)
+  // The lever arms' image rates of [e_u, e_v, e_v2] per unit [omega_r, w, omega_beta]; zero
+  // without offsets.
+  Eigen::Matrix<T, 3, 3> lever;
 };
 
 // The elevation term of a tracked point, proportional to the sine of its ray's angle above the
@@ -62,18 +70,31 @@ T InverseDepthFromHeight(const T& v_offset_px, const T& beta_rad, double fy_px,
   return T(lambda_per_m) * ElevationTerm(v_offset_px / T(fy_px), beta_rad);
 }
 
-// Everything the dynamics need besides the state: intrinsics, target half height and heights.
+// eq10's lambda at tilt beta: `height` gives 1/lambda at tilt 0; a lens ahead of or above the
+// tilt axis rises by LensRise_m(beta) as the head tilts, and the point is that much less above it.
+template <typename T>
+T LambdaAtTilt(double lambda_per_m, const MountOffsets& mount, const T& beta_rad) {
+  if (mount.IsZero()) return T(lambda_per_m);
+  return T(lambda_per_m) / (T(1) - T(lambda_per_m) * LensRise_m(mount, beta_rad));
+}
+
+// Everything the dynamics need besides the state: intrinsics, target half height, heights (at
+// tilt 0) and the camera mount's offsets.
 struct ImageErrorModel {
   PinholeCamera camera;
   double H_px = 100.0;
   HeightConstraint height;
+  MountOffsets mount;
 
   template <typename T>
   InteractionCoefficients<T> Coefficients(const ImageErrorState<T>& s) const;
 
-  // [de_u, de_v, de_v2] = M * [V_r, omega_alpha + omega_r, omega_beta].
+  // [de_u, de_v, de_v2] = M * [V_r, omega_alpha + omega_r, omega_beta] + Y * omega_r, where Y
+  // (YawLever) is zero unless the pan axis stands off the robot origin.
   template <typename T>
   Eigen::Matrix<T, 3, 3> InteractionMatrix(const InteractionCoefficients<T>& k) const;
+  template <typename T>
+  Eigen::Matrix<T, 3, 1> YawLever(const InteractionCoefficients<T>& k) const;
 
   // eq11.
   template <typename T>
@@ -106,7 +127,9 @@ InteractionCoefficients<T> ImageErrorModel::Coefficients(const ImageErrorState<T
   // so x2 = x1 * z1 / z2, with each depth from eq10.
   const T y2 = (s.e_v_px - s.e_v2_px - T(H_px)) / fy;
   const T s2 = ElevationTerm(y2, s.beta_rad);
-  const T x2 = x1 * (T(height.lambda2_per_m) * s2) / (T(height.lambda1_per_m) * s1);
+  const T l1 = LambdaAtTilt(height.lambda1_per_m, mount, s.beta_rad);
+  const T l2 = LambdaAtTilt(height.lambda2_per_m, mount, s.beta_rad);
+  const T x2 = x1 * (l2 * s2) / (l1 * s1);
 
   // Every field is assigned below; zeroing Jets first would cost in the MPC's inner loop.
   InteractionCoefficients<T> k;  // NOLINT(cppcoreguidelines-pro-type-member-init)
@@ -120,19 +143,53 @@ InteractionCoefficients<T> ImageErrorModel::Coefficients(const ImageErrorState<T
   k.E = -fy * x2 * s2;
   k.F = fy * (T(1) + y2 * y2);
   k.head_x_px = fx * x2;
+  k.lambda1_per_m = l1;
+  k.lambda2_per_m = l2;
+  if (mount.IsZero()) {
+    k.lever.setZero();
+    return k;
+  }
+  // The lever arms move the optical centre: its velocity, per unit [omega_r, w, omega_beta],
+  // first in the pan frame (x right, y down, z forward), then in the camera frame; each tracked
+  // point's image moves by rho (x v_z - v_x), rho (y v_z - v_y) with rho = 1 / z = lambda s.
+  const T pf(mount.pan_axis_forward_m);
+  const T pl(mount.pan_axis_left_m);
+  const T ahead = LensAhead_m(mount, s.beta_rad);  // lens ahead of the pan axis
+  const T above = T(mount.optical_forward_m) * sb + T(mount.optical_up_m) * cb;  // of tilt axis
+  Eigen::Matrix<T, 3, 3> pan_velocity;
+  pan_velocity << -(pl * sa + pf * ca), -ahead, T(0),  //
+      T(0), T(0), -ahead,                              //
+      pf * sa - pl * ca, T(0), -above;
+  Eigen::Matrix<T, 3, 3> camera_from_pan;
+  camera_from_pan << T(1), T(0), T(0),  //
+      T(0), cb, sb,                     //
+      T(0), -sb, cb;
+  const T rho1 = l1 * s1;
+  const T rho2 = l2 * s2;
+  Eigen::Matrix<T, 3, 3> image_rates;
+  image_rates << -fx * rho1, T(0), fx * rho1 * x1,  //
+      T(0), -fy * rho1, fy * rho1 * y1,             //
+      T(0), fy * (rho2 - rho1), fy * (rho1 * y1 - rho2 * y2);
+  k.lever = image_rates * (camera_from_pan * pan_velocity);
   return k;
 }
 
 template <typename T>
 Eigen::Matrix<T, 3, 3> ImageErrorModel::InteractionMatrix(
     const InteractionCoefficients<T>& k) const {
-  const T l1(height.lambda1_per_m);
-  const T l2(height.lambda2_per_m);
+  const T& l1 = k.lambda1_per_m;
+  const T& l2 = k.lambda2_per_m;
   Eigen::Matrix<T, 3, 3> m;
   m << l1 * k.Omega1, k.A, k.B,                                   //
       l1 * k.Omega2, k.C, k.D,                                    //
       l1 * k.Omega2 - l2 * k.Omega3, k.C - k.E, k.D - k.F;
+  if (!mount.IsZero()) m.template rightCols<2>() += k.lever.template rightCols<2>();
   return m;
+}
+
+template <typename T>
+Eigen::Matrix<T, 3, 1> ImageErrorModel::YawLever(const InteractionCoefficients<T>& k) const {
+  return k.lever.col(0);
 }
 
 template <typename T>
@@ -140,7 +197,9 @@ Eigen::Matrix<T, 3, 1> ImageErrorModel::ErrorRates(const ImageErrorState<T>& s,
                                                    const RigVelocity<T>& u) const {
   const Eigen::Matrix<T, 3, 1> inputs(u.V_r_mps, u.omega_alpha_radps + u.omega_r_radps,
                                       u.omega_beta_radps);
-  return InteractionMatrix(Coefficients(s)) * inputs;
+  const InteractionCoefficients<T> k = Coefficients(s);
+  if (mount.IsZero()) return InteractionMatrix(k) * inputs;
+  return InteractionMatrix(k) * inputs + YawLever(k) * u.omega_r_radps;
 }
 
 template <typename T>

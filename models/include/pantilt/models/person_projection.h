@@ -20,20 +20,29 @@ struct PersonImage {
 
 // False when either point is behind the camera (no image exists).
 template <typename T>
-bool ProjectPerson(const PinholeCamera& camera, double mount_height_m, const RigPose<T>& rig,
+bool ProjectPerson(const PinholeCamera& camera, const CameraMount& mount, const RigPose<T>& rig,
                    const T& person_x_m, const T& person_y_m, const PersonBody& body,
                    PersonImage<T>* image) {
   const Eigen::Matrix<T, 3, 1> centre(person_x_m, person_y_m, T(body.centre_height_m()));
   const Eigen::Matrix<T, 3, 1> head(person_x_m, person_y_m, T(body.head_height_m()));
   PersonImage<T> out;
-  if (!Project(camera, WorldToCamera(rig, mount_height_m, centre), &out.u_px, &out.v_px)) {
+  if (!Project(camera, WorldToCamera(rig, mount, centre), &out.u_px, &out.v_px)) {
     return false;
   }
-  if (!Project(camera, WorldToCamera(rig, mount_height_m, head), &out.head_u_px, &out.v2_px)) {
+  if (!Project(camera, WorldToCamera(rig, mount, head), &out.head_u_px, &out.v2_px)) {
     return false;
   }
   *image = out;
   return true;
+}
+
+// A mount without offsets.
+template <typename T>
+bool ProjectPerson(const PinholeCamera& camera, double mount_height_m, const RigPose<T>& rig,
+                   const T& person_x_m, const T& person_y_m, const PersonBody& body,
+                   PersonImage<T>* image) {
+  return ProjectPerson(camera, CameraMount{mount_height_m, {}}, rig, person_x_m, person_y_m, body,
+                       image);
 }
 
 }  // namespace pantilt::models

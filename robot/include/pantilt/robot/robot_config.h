@@ -70,7 +70,8 @@ struct BaseWheels {
 };
 
 struct RigSpec {
-  double mount_height_m = 0.7;     // optical centre above the ground
+  double mount_height_m = 0.7;     // optical centre above the ground at tilt 0
+  models::MountOffsets mount_offsets;  // pan axis off the robot origin, lens off the tilt axis
   models::RigPose<double> initial;  // start pose (the simulator's world, the odometry origin)
   models::MotorModel::Options base_speed;  // V_r, m/s
   models::MotorModel::Options base_yaw;    // omega_r, rad/s
@@ -79,6 +80,7 @@ struct RigSpec {
   BaseWheels wheels;
 
   RigSpec();
+  models::CameraMount mount() const { return {mount_height_m, mount_offsets}; }
   // The four drives, for code that treats them alike: base speed, base yaw, pan, tilt.
   std::array<models::MotorModel::Options*, 4> Motors() {
     return {&base_speed, &base_yaw, &pan, &tilt};

@@ -14,8 +14,9 @@
 namespace pantilt::robot {
 
 // One control step. Box features are NaN when the observation was invalid; true_* are NaN when
-// the person is behind the camera (or unknown, on the robot). The camera centre is at
-// (robot_x_m, robot_y_m, rig.mount_height_m).
+// the person is behind the camera (or unknown, on the robot). The camera centre is
+// models::CameraCentreInWorld of the robot pose and pan/tilt with the rig's mount(): (robot_x_m,
+// robot_y_m, rig.mount_height_m) when the mount has no offsets.
 struct TraceRow {
   double t_s = 0.0;
   double u_px = 0.0, v_px = 0.0, v2_px = 0.0, h_px = 0.0;  // given to the controller; h = v - v2

@@ -34,7 +34,7 @@ struct HeightSample {
 // seen from `rig`, with a common vertical offset added to both rows. False when either point is
 // not in front of the camera. Templated for Ceres' automatic differentiation.
 template <typename T>
-bool PredictBoxFeatures(const models::PinholeCamera& camera, double mount_height_m,
+bool PredictBoxFeatures(const models::PinholeCamera& camera, const models::CameraMount& mount,
                         const models::RigPose<double>& rig, const T& height_m, const T* ground_m,
                         const T& vertical_offset_px, T* features_px) {
   models::RigPose<T> pose;
@@ -46,10 +46,10 @@ bool PredictBoxFeatures(const models::PinholeCamera& camera, double mount_height
   const Eigen::Matrix<T, 3, 1> centre(ground_m[0], ground_m[1], T(0.5) * height_m);
   const Eigen::Matrix<T, 3, 1> head(ground_m[0], ground_m[1], height_m);
   T u, v, head_u, v2;
-  if (!models::Project(camera, models::WorldToCamera(pose, mount_height_m, centre), &u, &v)) {
+  if (!models::Project(camera, models::WorldToCamera(pose, mount, centre), &u, &v)) {
     return false;
   }
-  if (!models::Project(camera, models::WorldToCamera(pose, mount_height_m, head), &head_u, &v2)) {
+  if (!models::Project(camera, models::WorldToCamera(pose, mount, head), &head_u, &v2)) {
     return false;
   }
   features_px[0] = u;
@@ -89,6 +89,7 @@ class PersonHeightEstimator final {
   struct Options {
     models::PinholeCamera camera;
     double mount_height_m = 0.7;
+    models::MountOffsets mount_offsets;  // where the optical centre sits on the rig
     double prior_height_m = 1.7;
     double prior_height_std_m = 0.3;
     double min_height_m = 1.0;  // bounds of the search
