@@ -175,7 +175,8 @@ TEST(ImageDynamics, ZeroMountOffsetsLeaveNoLeverAndTheTiltZeroLambdas) {
     ImageErrorState<double> e;
     ASSERT_TRUE(ErrorsOf(s, s.rig, &e));
     const InteractionCoefficients<double> k = s.model.Coefficients(e);
-    EXPECT_TRUE(k.lever.isZero(0.0));
+    EXPECT_FALSE(k.lever.has_value());
+    EXPECT_TRUE(s.model.YawLever(k).isZero(0.0));
     EXPECT_EQ(k.lambda1_per_m, s.model.height.lambda1_per_m);
     EXPECT_EQ(k.lambda2_per_m, s.model.height.lambda2_per_m);
   }

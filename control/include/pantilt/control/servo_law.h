@@ -44,7 +44,7 @@ std::optional<models::RigVelocity<T>> SolveServoLaw(const models::ImageErrorMode
   // The base's yaw turns the camera as the pan does, and moves a pan axis that stands off the
   // robot origin (the mount's yaw lever).
   Eigen::Matrix<T, 3, 1> per_omega_r = m.col(1);
-  if (!model.mount.IsZero()) per_omega_r += model.YawLever(k);
+  if (k.lever) per_omega_r += model.YawLever(k);
   const Eigen::Matrix<T, 3, 1> rhs =
       Eigen::Matrix<T, 3, 1>(-T(gains.K1) * state.e_u_px, -T(gains.K2) * state.e_v_px,
                              -T(gains.K3) * state.e_v2_px) -

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <optional>
 
 #include <Eigen/Core>
 
@@ -47,9 +48,9 @@ struct InteractionCoefficients {
   T A, B, C, D, E, F;
   T head_x_px;
   T lambda1_per_m, lambda2_per_m;  // eq10's lambdas at this tilt (LambdaAtTilt)
-  // The lever arms' image rates of [e_u, e_v, e_v2] per unit [omega_r, w, omega_beta]; zero
-  // without offsets.
-  Eigen::Matrix<T, 3, 3> lever;
+  // The lever arms' image rates of [e_u, e_v, e_v2] per unit [omega_r, w, omega_beta]; none
+  // without offsets (so the paper's rig pays nothing for them in the MPC's inner loop).
+  std::optional<Eigen::Matrix<T, 3, 3>> lever;
 };
 
 // The elevation term of a tracked point, proportional to the sine of its ray's angle above the
@@ -145,10 +146,7 @@ InteractionCoefficients<T> ImageErrorModel::Coefficients(const ImageErrorState<T
   k.head_x_px = fx * x2;
   k.lambda1_per_m = l1;
   k.lambda2_per_m = l2;
-  if (mount.IsZero()) {
-    k.lever.setZero();
-    return k;
-  }
+  if (mount.IsZero()) return k;
   // The lever arms move the optical centre: its velocity, per unit [omega_r, w, omega_beta],
   // first in the pan frame (x right, y down, z forward), then in the camera frame; each tracked
   // point's image moves by rho (x v_z - v_x), rho (y v_z - v_y) with rho = 1 / z = lambda s.
@@ -170,7 +168,7 @@ InteractionCoefficients<T> ImageErrorModel::Coefficients(const ImageErrorState<T
   image_rates << -fx * rho1, T(0), fx * rho1 * x1,  //
       T(0), -fy * rho1, fy * rho1 * y1,             //
       T(0), fy * (rho2 - rho1), fy * (rho1 * y1 - rho2 * y2);
-  k.lever = image_rates * (camera_from_pan * pan_velocity);
+  k.lever.emplace(image_rates * (camera_from_pan * pan_velocity));
   return k;
 }
 
@@ -183,13 +181,14 @@ Eigen::Matrix<T, 3, 3> ImageErrorModel::InteractionMatrix(
   m << l1 * k.Omega1, k.A, k.B,                                   //
       l1 * k.Omega2, k.C, k.D,                                    //
       l1 * k.Omega2 - l2 * k.Omega3, k.C - k.E, k.D - k.F;
-  if (!mount.IsZero()) m.template rightCols<2>() += k.lever.template rightCols<2>();
+  if (k.lever) m.template rightCols<2>() += k.lever->template rightCols<2>();
   return m;
 }
 
 template <typename T>
 Eigen::Matrix<T, 3, 1> ImageErrorModel::YawLever(const InteractionCoefficients<T>& k) const {
-  return k.lever.col(0);
+  if (!k.lever) return Eigen::Matrix<T, 3, 1>::Zero();
+  return k.lever->col(0);
 }
 
 template <typename T>
@@ -198,7 +197,7 @@ Eigen::Matrix<T, 3, 1> ImageErrorModel::ErrorRates(const ImageErrorState<T>& s,
   const Eigen::Matrix<T, 3, 1> inputs(u.V_r_mps, u.omega_alpha_radps + u.omega_r_radps,
                                       u.omega_beta_radps);
   const InteractionCoefficients<T> k = Coefficients(s);
-  if (mount.IsZero()) return InteractionMatrix(k) * inputs;
+  if (!k.lever) return InteractionMatrix(k) * inputs;
   return InteractionMatrix(k) * inputs + YawLever(k) * u.omega_r_radps;
 }
 
