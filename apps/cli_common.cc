@@ -274,7 +274,13 @@ void OutputFolder::Commit() {
   committed_ = true;
 }
 
-StagedFile::StagedFile(fs::path path) : path_(std::move(path)) {
+StagedFile::StagedFile(fs::path path, const std::string& flag) : path_(std::move(path)) {
+  try {
+    folder_.emplace(fs::absolute(path_).parent_path());
+  } catch (const std::exception&) {
+    // The check below says why the file cannot be written there.
+  }
+  RequireWritableFile(path_.string(), flag);
   tmp_ = path_.parent_path() / ("." + path_.stem().string() + ".tmp" + path_.extension().string());
 }
 
@@ -282,12 +288,13 @@ StagedFile::~StagedFile() {
   if (committed_) return;
   std::error_code ec;
   if (!fs::is_directory(tmp_, ec)) fs::remove(tmp_, ec);
-}
+}  // then folder_ takes back a folder it made, if left empty
 
 void StagedFile::Commit() {
   if (fs::is_directory(path_)) throw std::runtime_error(path_.string() + ": is a folder, not a file");
   if (fs::exists(tmp_)) fs::rename(tmp_, path_);
   committed_ = true;
+  if (folder_) folder_->Commit();
 }
 
 void WriteFileAtomically(const fs::path& path, const std::string& text) {

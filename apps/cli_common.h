@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -99,12 +100,14 @@ class OutputFolder {
   bool committed_ = false;
 };
 
-// One output file at a path the user named (e.g. --video): written at Path(), a temporary name
-// beside it with the same extension (OpenCV picks the container by it), and renamed onto the
-// named path by Commit. Without a Commit the temporary file is removed again.
+// One output file at a path the user named with `flag` (e.g. --video): its folder is created
+// if missing (and taken back, like an OutputFolder's, if the run fails), the path is checked
+// writable now (RequireWritableFile), the file is written at Path(), a temporary name beside it
+// with the same extension (OpenCV picks the container by it), and Commit renames it onto the
+// named path. Without a Commit the temporary file is removed again.
 class StagedFile {
  public:
-  explicit StagedFile(std::filesystem::path path);
+  StagedFile(std::filesystem::path path, const std::string& flag);
   ~StagedFile();
   StagedFile(const StagedFile&) = delete;
   StagedFile& operator=(const StagedFile&) = delete;
@@ -113,6 +116,7 @@ class StagedFile {
   void Commit();
 
  private:
+  std::optional<OutputFolder> folder_;
   std::filesystem::path path_, tmp_;
   bool committed_ = false;
 };

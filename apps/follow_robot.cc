@@ -473,7 +473,10 @@ int Run(const Args& args) {
   const robot::RobotConfig config =
       robot::LoadRobotConfig(args.robot, choice.overrides, choice.origins);
   auto controller = robot::MakeController(choice.name, config);
-  if (!args.video.empty()) apps::RequireWritableFile(args.video, "--video");
+  // The video is staged too; its folder is made now (and taken back if the run fails), so that
+  // --video may name a file in the --out folder.
+  std::optional<apps::StagedFile> video_file;
+  if (!args.video.empty()) video_file.emplace(args.video, "--video");
   cv::VideoCapture camera = OpenCamera(args.input);
   CheckInputSize(camera, config);
   const bool device = args.input.find_first_not_of("0123456789") == std::string::npos;
@@ -488,8 +491,6 @@ int Run(const Args& args) {
   // frames.csv, summary.json or video that looks like a result, and takes back a folder it made.
   // Declared before the emulator, so that the emulator's link is gone when the folder is.
   apps::OutputFolder out_folder(args.out_dir);
-  std::optional<apps::StagedFile> video_file;
-  if (!args.video.empty()) video_file.emplace(args.video);
   std::optional<EmulatorProcess> emulator;
   if (args.dry_run) emulator.emplace(config, fs::path(args.out_dir) / "dxl-bus");
   const std::string port_path_or_link =

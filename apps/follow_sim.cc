@@ -136,9 +136,7 @@ int Run(const Args& args) {
   // The video too is written under a temporary name: a run that fails leaves no video of it.
   std::optional<apps::StagedFile> video;
   if (!args.video.empty()) {
-    fs::create_directories(fs::absolute(args.video).parent_path());
-    apps::RequireWritableFile(args.video, "--video");
-    video.emplace(args.video);
+    video.emplace(args.video, "--video");
     run.vision.video_path = video->Path().string();
   }
   // A vision run renders every frame (minutes for a 20 s scenario): show how far it got.

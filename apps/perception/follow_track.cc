@@ -140,11 +140,11 @@ int Run(const Args& args) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   FrameSource source(args.input);
-  if (!args.video.empty()) pantilt::apps::RequireWritableFile(args.video, "--video");
+  // Renamed with the results, never half a video; its folder is made (and taken back on failure).
+  std::optional<pantilt::apps::StagedFile> video;
+  if (!args.video.empty()) video.emplace(args.video, "--video");
   // boxes.csv and summary.json appear only when the whole input was tracked.
   pantilt::apps::OutputFolder out(args.out_dir);
-  std::optional<pantilt::apps::StagedFile> video;  // renamed with the results, never half a video
-  if (!args.video.empty()) video.emplace(args.video);
   std::ofstream csv(out.Stage("boxes.csv"));
   if (!csv)
     throw std::runtime_error("cannot write " + (fs::path(args.out_dir) / "boxes.csv").string());

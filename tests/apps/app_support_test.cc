@@ -123,6 +123,81 @@ TEST(OutputFolder, ACommittedRunRenamesItsFilesAndKeepsOtherFiles) {
   fs::remove_all(root);
 }
 
+TEST(OutputFolder, ACommitThatCannotRenameEveryFileRenamesNone) {
+  const fs::path root = FreshDir("blocked");
+  fs::create_directories(root / "report.md");  // a folder where a result goes
+  {
+    OutputFolder out(root);
+    out.Write("results.csv", "a\n");
+    out.Write("report.md", "b\n");
+    EXPECT_THROW(out.Commit(), std::runtime_error);
+  }
+  EXPECT_FALSE(fs::exists(root / "results.csv"));
+  EXPECT_FALSE(fs::exists(root / ".results.csv.tmp"));
+  EXPECT_FALSE(fs::exists(root / ".report.md.tmp"));
+  EXPECT_TRUE(fs::is_directory(root / "report.md"));  // not ours: left alone
+  fs::remove_all(root);
+}
+
+TEST(OutputFolder, AFolderAtATemporaryNameIsNotRemoved) {
+  const fs::path root = FreshDir("tmp-folder");
+  fs::create_directories(root / ".trace.csv.tmp");
+  {
+    OutputFolder out(root);
+    EXPECT_THROW(out.Write("trace.csv", "t\n"), std::runtime_error);
+  }
+  EXPECT_TRUE(fs::is_directory(root / ".trace.csv.tmp"));
+  fs::remove_all(root);
+}
+
+TEST(StagedFile, WritesBesideThePathWithItsExtensionAndRenamesOnCommit) {
+  const fs::path root = FreshDir("staged");
+  const fs::path video = root / "sub" / "view.avi";
+  {
+    pantilt::apps::StagedFile file(video, "--video");
+    EXPECT_EQ(file.Path(), root / "sub" / ".view.tmp.avi");
+    std::ofstream(file.Path()) << "frames";
+    EXPECT_FALSE(fs::exists(video));
+    file.Commit();
+  }
+  EXPECT_TRUE(fs::exists(video));
+  EXPECT_FALSE(fs::exists(root / "sub" / ".view.tmp.avi"));
+  fs::remove_all(root);
+}
+
+TEST(StagedFile, WithoutACommitLeavesNoFileAndTakesBackItsFolder) {
+  const fs::path root = FreshDir("staged-failed");
+  {
+    pantilt::apps::StagedFile file(root / "sub" / "view.avi", "--video");
+    std::ofstream(file.Path()) << "half a video";
+  }
+  EXPECT_FALSE(fs::exists(root));
+}
+
+TEST(StagedFile, AnUnwritablePathFailsAtOnceNamingTheFlag) {
+  try {
+    pantilt::apps::StagedFile file("/proc/no-such/view.avi", "--video");
+    FAIL() << "accepted an unwritable path";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("--video /proc/no-such/view.avi: cannot write"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(CliHelp, TheLastLineNamesTheRequiredFlags) {
+  CLI::App app{"test"};
+  pantilt::apps::StandardFlags(app);
+  std::string a, b;
+  app.add_option("--a", a, "first")->required();
+  app.add_option("--b", b, "second");
+  EXPECT_EQ(pantilt::apps::RequiredFlagsLine(app), "Required: --a");
+  EXPECT_NE(app.help().find("Required: --a\n"), std::string::npos) << app.help();
+  CLI::App none{"none"};
+  pantilt::apps::StandardFlags(none);
+  EXPECT_EQ(pantilt::apps::RequiredFlagsLine(none), "Required: none");
+}
+
 TEST(OutputFolder, AFailedRunInAnExistingFolderKeepsTheFolderAndItsFiles) {
   const fs::path root = FreshDir("existing");
   fs::create_directories(root);

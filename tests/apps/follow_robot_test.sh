@@ -9,7 +9,7 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 "$bin_dir/follow_sim" --scenario line --sensor vision --duration 6 --video "$out/camera.avi" \
   --out "$out/render" --no-plots > /dev/null || fail "could not render the input video"
 "$bin_dir/follow_robot" --input "$out/camera.avi" --robot default --dry-run --duration 5 \
-  --video "$out/overlay.avi" --out "$out/robot" > "$out/robot.txt" || fail "follow_robot failed"
+  --video "$out/robot/overlay.avi" --out "$out/robot" > "$out/robot.txt" || fail "follow_robot failed"
 for f in trace.csv frames.csv control.csv summary.json; do [ -s "$out/robot/$f" ] || fail "missing $f"; done
 # The threaded pipeline's figures: every stage's rate, capture to command, perception rate.
 python3 - "$out/robot/summary.json" "$out/robot/frames.csv" <<'PY' || fail "summary.json / frames.csv figures"
@@ -28,7 +28,7 @@ assert lat and all(x > 0 for x in lat)
 r = next(r for r in rows if r["first_command_t_s"])
 assert float(r["capture_t_s"]) <= float(r["perceive_start_t_s"]) <= float(r["perceive_end_t_s"]) <= float(r["first_command_t_s"])
 PY
-[ -s "$out/overlay.avi" ] || fail "no overlay video"
+[ -s "$out/robot/overlay.avi" ] || fail "no overlay video (in the --out folder the run made)"
 head -1 "$out/robot/trace.csv" | grep -q "^t,u_px,v_px,v2_px,h_px" || fail "trace.csv is not the simulator's format"
 rows=$(($(wc -l < "$out/robot/trace.csv") - 1))
 [ "$rows" -ge 20 ] || fail "only $rows control steps in 5 s"
