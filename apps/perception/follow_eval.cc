@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -94,7 +95,9 @@ int main(int argc, char** argv) {
   app.add_option("--curve", curve_csv, "write the overall success curve (threshold,success) here (default: none)");
   CLI11_PARSE(app, argc, argv);
   try {
-    if (!curve_csv.empty()) pantilt::apps::RequireWritableFile(curve_csv, "--curve");
+    // Checked (and its folder made) before any work; written whole and renamed at the end.
+    std::optional<pantilt::apps::StagedFile> curve;
+    if (!curve_csv.empty()) curve.emplace(curve_csv, "--curve");
     std::vector<OtbMetrics> all;
     double fps_sum = 0.0;
     int fps_count = 0;
@@ -132,7 +135,11 @@ int main(int argc, char** argv) {
       for (std::size_t i = 0; i < total.thresholds.size(); ++i) {
         out << total.thresholds[i] << ',' << total.success[i] << '\n';
       }
-      pantilt::apps::WriteFileAtomically(curve_csv, out.str());
+      std::ofstream file(curve->Path());
+      file << out.str();
+      if (!file.flush()) throw std::runtime_error("cannot write " + curve_csv);
+      file.close();
+      curve->Commit();
     }
     return 0;
   } catch (const std::exception& e) {

@@ -161,6 +161,11 @@ printf 'frame,x,y,w,h,score,state\n1,1,1,5,5,1,tracking\n' > "$tmp/boxes.csv"
 printf '1,1,5,5\n' > "$tmp/gt.txt"
 expect eval-curve-unwritable 1 "--curve /proc/x/c.csv: cannot write" - -- \
   "$bin/follow_eval" --pred "$tmp/boxes.csv" --gt "$tmp/gt.txt" --curve /proc/x/c.csv
+# --curve may name a new folder; a failed evaluation takes it back.
+expect eval-bad-gt 1 "cannot open box file .*no-gt.txt" "$tmp/ev" -- \
+  "$bin/follow_eval" --pred "$tmp/boxes.csv" --gt "$tmp/no-gt.txt" --curve "$tmp/ev/c.csv"
+"$bin/follow_eval" --pred "$tmp/boxes.csv" --gt "$tmp/gt.txt" --curve "$tmp/ev/c.csv" > /dev/null 2>&1 \
+  && [ -s "$tmp/ev/c.csv" ] || { echo "FAIL eval-curve-new-folder: no curve in a new folder" >&2; failures=$((failures + 1)); }
 
 # A 640x480 video for a robot whose camera is 16:9 is refused (it would be stretched).
 "$sim" --scenario line --sensor vision --duration 0.2 --video "$tmp/cam.avi" --out "$tmp/render" \
