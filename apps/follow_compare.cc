@@ -201,7 +201,11 @@ void ForgetEarlierComparison(const fs::path& out, const std::set<fs::path>& new_
     std::vector<std::string> cells;
     std::stringstream row(line);
     for (std::string cell; cells.size() < 3 && std::getline(row, cell, ',');) cells.push_back(cell);
-    if (cells.size() < 3) continue;
+    // Names as follow_compare files them: never a path that leads out of runs/.
+    const auto is_name = [](const std::string& c) {
+      return !c.empty() && c != "." && c != ".." && c.find('/') == std::string::npos;
+    };
+    if (cells.size() < 3 || !is_name(cells[0]) || !is_name(cells[1]) || !is_name(cells[2])) continue;
     scenarios.insert(cells[0]);
     const fs::path dir = out / "runs" / cells[0] / cells[1] / ("seed" + cells[2]);
     if (new_runs.count(dir) == 0) ClearRunFolder(out, dir);
