@@ -551,6 +551,9 @@ int Run(const Args& args) {
       {"input", args.input}, {"robot", config.robot_source}, {"controller", controller->name()},
       {"variant", choice.variant_label.empty() ? nlohmann::ordered_json(nullptr)
                                                : nlohmann::ordered_json(choice.variant_label)},
+      {"variant_file", args.variant_file.empty() ? nlohmann::ordered_json(nullptr)
+                                                 : nlohmann::ordered_json(args.variant_file)},
+      {"version", apps::VersionText()},  // which build drove the robot
       {"steps", pipeline.rows().size()}, {"control_hz", config.control_hz},
       {"latency_compensation", config.controller.latency_compensation},
       {"stopped_by_signal", g_stop.load()}, {"final_stop_sent", final_stop_sent},

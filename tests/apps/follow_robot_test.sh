@@ -40,6 +40,7 @@ awk -F, 'NR > 1 && $14 > 0.1 {found = 1} END {exit !found}' "$out/robot/trace.cs
 awk -F, 'NR > 1 && ($14 > 0.8001 || $14 < -0.8001) {bad = 1} END {exit bad}' "$out/robot/trace.csv" \
   || fail "a speed command beyond the limit"
 grep -q '"stopped_by_signal": false' "$out/robot/summary.json" || fail "summary.json"
+grep -q '"version": "pantilt_follow [0-9.]* (git ' "$out/robot/summary.json" || fail "summary.json lacks the version"
 grep -q '"final_stop_sent": true' "$out/robot/summary.json" || fail "the final stop of a healthy run not confirmed"
 # A bus that vanishes mid-run: the final stop cannot reach it, and the program says so (exit 1).
 # The emulator is killed once the run is under way (control.csv growing under its temporary
