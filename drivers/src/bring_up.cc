@@ -27,6 +27,20 @@ std::string Deg(double rad) {
   return text;
 }
 
+// The first packet after a port opens at a new baud is the one most often lost (a servo still
+// settling its UART, a USB adapter's first frame): one lost reply must not make a servo that is
+// there look absent, or the probe would name the wrong set of ids.
+constexpr int kProbePingAttempts = 2;
+
+bool AnswersPing(DxlBus* bus, uint8_t id) {
+  for (int attempt = 0; attempt < kProbePingAttempts; ++attempt) {
+    DxlBus::PingInfo info;
+    const Status ping = bus->Ping(id, &info);
+    if (ping.ok() || ping.kind() == ErrorKind::kServoError) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 std::string ServoCheck::Describe() const {
@@ -86,9 +100,7 @@ std::vector<BaudProbe> ProbeBauds(const std::string& path, const std::vector<uin
     options.timeout_margin_s = timeout_margin_s;
     DxlBus bus(&port, options);
     for (uint8_t id : ids) {
-      DxlBus::PingInfo info;
-      const Status ping = bus.Ping(id, &info);
-      if (ping.ok() || ping.kind() == ErrorKind::kServoError) probe.ids.push_back(id);
+      if (AnswersPing(&bus, id)) probe.ids.push_back(id);
     }
     probes.push_back(probe);
     if (!probe.ids.empty()) break;

@@ -20,8 +20,11 @@ namespace xs = xseries;
 
 class BringUpTest : public ::testing::Test {
  protected:
-  void Build(int servo_baud_bps, int host_baud_bps, double timeout_margin_s = 0.2) {
+  void Build(int servo_baud_bps, int host_baud_bps, double timeout_margin_s = 0.2,
+             DxlEmulator::Faults faults = {}, uint32_t seed = 1) {
     DxlEmulator::Options o;
+    o.faults = faults;
+    o.seed = seed;
     DxlEmulator::ServoConfig pan, tilt;
     pan.id = 1;
     tilt.id = 2;
@@ -111,6 +114,19 @@ TEST_F(BringUpTest, FactoryFreshServosAreFoundAt57600) {
             "no servo answers at 1000000 bd on /dev/ttyUSB0; at 57600 bd ids 1, 2 answer (the "
             "factory default): give that baud (--baud 57600), or set the servos' Baud Rate "
             "(register 8)");
+}
+
+// A lost first reply is the probe's common case on a real bus; without a second ping the servo
+// whose reply was lost would be missing from the "ids ... answer" advice.
+TEST_F(BringUpTest, ProbeFindsAServoWhoseFirstReplyWasLost) {
+  DxlEmulator::Faults lossy;
+  lossy.drop_reply_rate = 0.5;
+  Build(57600, 1000000, 0.2, lossy, 2);
+  const auto probe = ProbeBauds(emulator_->port_path(), {1, 2}, SerialPort::CommonBauds(), 0.05);
+  ASSERT_FALSE(probe.empty());
+  EXPECT_GE(emulator_->counters().replies_dropped, 1u);
+  EXPECT_EQ(probe.back().tried_bps, 57600);
+  EXPECT_EQ(probe.back().ids, (std::vector<uint8_t>{1, 2}));
 }
 
 TEST_F(BringUpTest, ProbeWalksTheCommonBaudsInOrder) {
