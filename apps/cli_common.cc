@@ -84,6 +84,11 @@ std::string RequiredFlagsLine(const CLI::App& app) {
   return "Required: " + (names.empty() ? std::string("none") : names);
 }
 
+CLI::Option* AddSetOption(CLI::App& app, std::vector<std::string>* overrides,
+                          const std::string& help) {
+  return app.add_option("--set", *overrides, help)->take_all()->default_str("");
+}
+
 CLI::Validator FiniteRange(double min, double max) {
   return CLI::Validator(
       [min, max](std::string& text) -> std::string {
