@@ -52,7 +52,7 @@ void WriteTraceCsv(const std::vector<TraceRow>& rows, std::ostream& out) {
          "visible,V_r_mps,omega_r_radps,omega_alpha_radps,omega_beta_radps,alpha_rad,beta_rad,"
          "robot_x_m,robot_y_m,robot_theta_rad,human_x_m,human_y_m,solve_ms,fallback,"
          "target_lost,limited,solver_status,iterations,drift_u_pxps,drift_v_pxps,drift_v2_pxps,"
-         "height_est_m,height_std_m,height_confident,height_applied_m,in_image";
+         "height_est_m,height_std_m,height_confident,height_applied_m,in_image,drift_weight";
   const std::size_t others = rows.empty() ? 0 : rows.front().others_m.size();
   for (std::size_t i = 0; i < others; ++i) {
     out << ",other" << i << "_x_m,other" << i << "_y_m";
@@ -88,7 +88,8 @@ void WriteTraceCsv(const std::vector<TraceRow>& rows, std::ostream& out) {
     }
     out << ',' << d.height_confident << ',';
     Put(out, d.height_applied_m);
-    out << ',' << r.in_image;
+    out << ',' << r.in_image << ',';
+    Put(out, d.drift_weight);
     for (std::size_t i = 0; i < others; ++i) {
       const bool known = i < r.others_m.size();
       out << ',';

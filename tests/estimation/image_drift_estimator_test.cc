@@ -1,6 +1,7 @@
 #include "pantilt/control/estimation/image_drift_estimator.h"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <stdexcept>
@@ -88,8 +89,10 @@ struct SyntheticRun {
   std::vector<DriftInputs> inputs;
 };
 
+// The drift is `drift` until `drift_until_s` and zero after (a walker who stops).
 SyntheticRun ConstantDriftRun(const Eigen::Vector3d& drift, double noise_px, double duration_s,
-                              std::uint64_t seed) {
+                              std::uint64_t seed,
+                              double drift_until_s = std::numeric_limits<double>::infinity()) {
   const models::ImageErrorModel model = DefaultModel();
   sim::Rng rng(seed);
   auto rates_at = [](double t) {
@@ -105,7 +108,7 @@ SyntheticRun ConstantDriftRun(const Eigen::Vector3d& drift, double noise_px, dou
                                std::to_string(t) + " e_v = " + std::to_string(x(1)) +
                                " e_v2 = " + std::to_string(x(2)));
     }
-    return Eigen::Vector3d(f + drift);
+    return Eigen::Vector3d(t < drift_until_s ? Eigen::Vector3d(f + drift) : f);
   };
   SyntheticRun run;
   const double dt = 1e-3;
@@ -171,6 +174,122 @@ TEST(ImageDriftEstimator, ConvergesToAConstantDriftWithNoiseAndReportsItsSpread)
   // changes (random walk) while this one is constant.
   EXPECT_GT(reported, 0.5 * rms);
   EXPECT_LT(reported, 10.0);
+}
+
+// Under a consistent filter (the noise it assumes, a constant drift) the short-window NIS ratio
+// stays below its chi-square bound about as often as the bound's 1 % false-alarm rate says, and
+// the feed-forward weight ramps to 1.
+TEST(DriftConsistency, AConsistentFilterKeepsTheFeedForward) {
+  ImageDriftEstimator::Options o = DefaultOptions();
+  o.measurement_std_px = 1.0;
+  o.feedforward_margin_horizon_s = 0.0;  // the synthetic errors are not an image
+  o.feedforward_max_size_ratio = 0.0;
+  ImageDriftEstimator est(o);
+  const SyntheticRun run = ConstantDriftRun(Eigen::Vector3d(12, -3, 4), 1.0, 8.0, 11);
+  int steps = 0, inconsistent = 0;
+  for (std::size_t k = 0; k < run.t_s.size(); ++k) {
+    const DriftEstimate& d = est.Update(run.t_s[k], run.inputs[k]);
+    if (run.t_s[k] < 2.0) continue;
+    ++steps;
+    if (!d.consistent) ++inconsistent;
+  }
+  EXPECT_LT(inconsistent, 0.05 * steps) << inconsistent << " of " << steps;
+  EXPECT_EQ(est.estimate().feedforward_weight, 1.0);
+  EXPECT_EQ(est.estimate().process_noise_scale, 1.0);
+}
+
+// The bound is the (1 - p) quantile of chi-square(3 N) / (3 N), N the short window's effective
+// sample count: checked against a Monte-Carlo EWMA of chi-square(3) samples.
+TEST(DriftConsistency, BoundIsTheChiSquareQuantileOfTheWindow) {
+  const ImageDriftEstimator est(DefaultOptions());
+  const double dt = 0.025;
+  const double bound = est.ConsistencyBound(dt);
+  const double a = 1.0 - std::exp(-dt / est.options().consistency_time_constant_s);
+  sim::Rng rng(5);
+  double ewma = 3.0;
+  int above = 0, n = 0;
+  for (int k = 0; k < 400000; ++k) {
+    const double x = rng.Normal(), y = rng.Normal(), z = rng.Normal();
+    ewma += a * (x * x + y * y + z * z - ewma);
+    if (k < 1000) continue;
+    ++n;
+    if (ewma / 3.0 > bound) ++above;
+  }
+  const double rate = static_cast<double>(above) / n;
+  EXPECT_GT(bound, 1.2);
+  EXPECT_LT(bound, 2.0);
+  EXPECT_NEAR(rate, 0.01, 0.006) << "bound " << bound;
+}
+
+// A walker passing close by who stops: the drift jumps from 200 px/s to 0, faster than the
+// drift's random walk allows (a 60 px/s stop is within it: the filter follows it in 0.4 s and
+// stays consistent). The innovations say so within a few steps, the feed-forward is withheld,
+// the process noise opens up, and once the filter has caught up the weight ramps back to 1.
+TEST(DriftConsistency, AStoppingWalkerWithholdsTheFeedForwardUntilTheFilterCatchesUp) {
+  ImageDriftEstimator::Options o = DefaultOptions();
+  o.measurement_std_px = 1.0;
+  o.feedforward_margin_horizon_s = 0.0;
+  o.feedforward_max_size_ratio = 0.0;
+  const double stop_s = 3.0;
+  const SyntheticRun run = ConstantDriftRun(Eigen::Vector3d(200, 0, -20), 1.0, 6.0, 12, stop_s);
+  ImageDriftEstimator est(o);
+  double withheld_at = -1.0, back_at = -1.0, max_scale = 1.0;
+  for (std::size_t k = 0; k < run.t_s.size(); ++k) {
+    const double t = run.t_s[k];
+    const DriftEstimate& d = est.Update(t, run.inputs[k]);
+    if (t < stop_s) {
+      if (t > 2.5) {
+        ASSERT_EQ(d.feedforward_weight, 1.0) << t;
+      }
+      continue;
+    }
+    max_scale = std::max(max_scale, d.process_noise_scale);
+    if (withheld_at < 0.0 && d.feedforward_weight == 0.0) withheld_at = t - stop_s;
+    if (withheld_at >= 0.0 && back_at < 0.0 && d.feedforward_weight == 1.0) back_at = t - stop_s;
+  }
+  ASSERT_GE(withheld_at, 0.0) << "the stop was never noticed";
+  EXPECT_LT(withheld_at, 0.3);
+  EXPECT_GT(max_scale, 1.0);
+  ASSERT_GE(back_at, 0.0) << "the feed-forward never came back";
+  EXPECT_LT(back_at, 3.0);
+  EXPECT_LT(est.estimate().drift_pxps.norm(), 10.0);
+}
+
+TEST(DriftFeedForwardMargin, CapsTheWeightSoThatAWrongDriftKeepsThePointsInTheImage) {
+  models::ImageErrorModel m = DefaultModel();  // 640 x 480, centre (320, 240), H = 100 px
+  // Centred, box at target: head top at 240 - 100 = 140 px from the top.
+  const Eigen::Vector3d centred(0, 0, 0);
+  EXPECT_EQ(FeedForwardMarginWeight(m, centred, Eigen::Vector3d(20, 0, 0), 1.0), 1.0);
+  // A drift d_u = -400 px/s fed forward moves the centre right at 400 px/s: 320 px of room over
+  // 1 s gives 0.8.
+  EXPECT_NEAR(FeedForwardMarginWeight(m, centred, Eigen::Vector3d(-400, 0, 0), 1.0), 0.8, 1e-12);
+  // Box shrinking (d_v2 = -280 px/s, a walker leaving): fed forward, the head top moves up at
+  // 280 px/s with 140 px of room: 0.5 over 1 s, 1 over 0.5 s.
+  EXPECT_NEAR(FeedForwardMarginWeight(m, centred, Eigen::Vector3d(0, 0, -280), 1.0), 0.5, 1e-12);
+  EXPECT_NEAR(FeedForwardMarginWeight(m, centred, Eigen::Vector3d(0, 0, -280), 0.5), 1.0, 1e-12);
+  // Head top already above the image and pushed further up: nothing.
+  EXPECT_EQ(FeedForwardMarginWeight(m, Eigen::Vector3d(0, 0, 150), Eigen::Vector3d(0, 0, -10),
+                                    1.0), 0.0);
+  // Non-finite input: nothing.
+  EXPECT_EQ(FeedForwardMarginWeight(m, centred, Eigen::Vector3d(NAN, 0, 0), 1.0), 0.0);
+}
+
+TEST(DriftFeedForwardMargin, NoFeedForwardWhileTheBoxIsFarFromItsTargetSize) {
+  ImageDriftEstimator::Options o = DefaultOptions();
+  o.feedforward_ramp_s = 0.0;
+  // Half height (H + e_v2) against H = 100 px: 1.6 and 0.6 are outside the factor 1.5, 1.4 and
+  // 0.7 inside.
+  for (const auto& [e_v2, acquired] : {std::pair{60.0, false}, std::pair{40.0, true},
+                                       std::pair{-30.0, true}, std::pair{-40.0, false}}) {
+    ImageDriftEstimator est(o);
+    DriftInputs in;
+    in.valid = true;
+    in.beta_rad = 0.2;
+    in.e_px = Eigen::Vector3d(0, -20, e_v2);
+    const DriftEstimate& d = est.Update(0.0, in);
+    EXPECT_EQ(d.acquired, acquired) << e_v2;
+    EXPECT_EQ(d.feedforward_weight, acquired ? 1.0 : 0.0) << e_v2;
+  }
 }
 
 TEST(ImageDriftEstimator, InvalidBoxesPredictOnlyAndGrowTheCovarianceThenReset) {

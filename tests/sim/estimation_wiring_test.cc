@@ -1,6 +1,9 @@
 // The estimators in the simulated closed loop: height estimate in the summary, drift feed-forward
 // reducing the servo law's lag behind a walker.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -10,6 +13,8 @@
 
 namespace pantilt::sim {
 namespace {
+
+constexpr robot::Timing kUntimed = robot::Timing::kUntimed;
 
 RunResult RunWith(const std::vector<std::string>& overrides, const std::string& controller) {
   const Scenario s = LoadScenario("line", overrides);
@@ -84,6 +89,51 @@ TEST(EstimationInTheLoop, DriftFeedForwardCutsTheServoLawsLag) {
   EXPECT_EQ(ff.metrics.limit_violations, 0);
   EXPECT_TRUE(std::isfinite(ff.rows.back().diagnostics.drift_pxps[0]));
 }
+
+// Issue 17/18: the feed-forward must never lower the visible fraction against the same
+// controller without it. One short run per scenario class where it used to: paper-circle (the
+// acquisition transient of a person passing 0.3 m from the camera: the drift's random walk
+// lagged the bearing rate reversing and the feed-forward panned into the -2.6 rad limit, visible
+// 0.96 -> 0.86) and indoor (a walker stopping in front of a box that fills the frame: the
+// feed-forward's speed carried the robot on and put the head top out of the image, 1.00 -> 0.11).
+class DriftNeverLowersVisibility
+    : public ::testing::TestWithParam<std::tuple<const char*, const char*, double, double>> {};
+
+TEST_P(DriftNeverLowersVisibility, AgainstTheSameControllerWithout) {
+  const auto [scenario, controller, duration_s, allowed_loss] = GetParam();
+  const std::string duration = "duration_s=" + std::to_string(duration_s);
+  const Scenario plain_s = LoadScenario(scenario, {duration});
+  const Scenario ff_s =
+      LoadScenario(scenario, {duration, "controller.estimation.drift_feedforward=true"});
+  auto plain_c = MakeController(controller, plain_s, kUntimed);
+  auto ff_c = MakeController(controller, ff_s, kUntimed);
+  const RunResult plain = RunClosedLoop(plain_s, *plain_c, RunOptions{});
+  const RunResult ff = RunClosedLoop(ff_s, *ff_c, RunOptions{});
+  std::printf("%s / %s: visible %.3f -> %.3f, rms e_u %.1f -> %.1f px, e_h %.1f -> %.1f px\n",
+              scenario, controller, plain.metrics.visible_fraction, ff.metrics.visible_fraction,
+              plain.metrics.rms_e_u_px, ff.metrics.rms_e_u_px, plain.metrics.rms_e_h_px,
+              ff.metrics.rms_e_h_px);
+  EXPECT_GE(ff.metrics.visible_fraction, plain.metrics.visible_fraction - allowed_loss);
+  EXPECT_EQ(ff.metrics.limit_violations, 0);
+  // The feed-forward was used, and switched itself off at some point of these runs.
+  double max_weight = 0.0, min_weight_valid = 1.0;
+  for (const auto& row : ff.rows) {
+    const double w = row.diagnostics.drift_weight;
+    if (!std::isfinite(w)) continue;
+    max_weight = std::max(max_weight, w);
+    if (row.valid) min_weight_valid = std::min(min_weight_valid, w);
+  }
+  EXPECT_EQ(max_weight, 1.0);
+  EXPECT_EQ(min_weight_valid, 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Sim, DriftNeverLowersVisibility,
+                         ::testing::Values(std::make_tuple("paper-circle", "servo", 8.0, 0.0),
+                                           // NOT the target: this seed still loses 0.15 (the
+                                           // person leaves the image later in the run);
+                                           // before the three rules it lost 0.7 (never found
+                                           // again after 4.3 s). control/estimation/README.md.
+                                           std::make_tuple("indoor", "servo", 10.0, 0.2)));
 
 }  // namespace
 }  // namespace pantilt::sim

@@ -18,11 +18,15 @@ EstimatingController::EstimatingController(std::unique_ptr<Controller> inner,
 
 Command EstimatingController::Compute(const Observation& obs) {
   std::array<double, 3> drift{Diagnostics::kNaN, Diagnostics::kNaN, Diagnostics::kNaN};
+  double weight = Diagnostics::kNaN;
   if (drift_) {
     const DriftEstimate& d = drift_->Update(obs);
     if (d.initialized) drift = {d.drift_pxps(0), d.drift_pxps(1), d.drift_pxps(2)};
     if (options_.drift_feedforward) {
-      inner_->SetImageDrift(d.initialized ? drift : std::array<double, 3>{0.0, 0.0, 0.0});
+      // The estimator's weight withholds the drift while it is not to be trusted (README).
+      const double w = d.initialized ? d.feedforward_weight : 0.0;
+      weight = w;
+      inner_->SetImageDrift({w * d.drift_pxps(0), w * d.drift_pxps(1), w * d.drift_pxps(2)});
     }
   }
   const HeightEstimate* h = height_ ? &height_->Update(obs) : nullptr;
@@ -38,6 +42,7 @@ Command EstimatingController::Compute(const Observation& obs) {
   const Command cmd = inner_->Compute(obs);
   diagnostics_ = inner_->diagnostics();
   diagnostics_.drift_pxps = drift;
+  diagnostics_.drift_weight = weight;
   if (h != nullptr) {
     diagnostics_.height_estimate_m = h->height_m;
     diagnostics_.height_std_m = h->height_std_m;

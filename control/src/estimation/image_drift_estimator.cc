@@ -1,6 +1,8 @@
 #include "pantilt/control/estimation/image_drift_estimator.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include <Eigen/LU>
@@ -15,6 +17,19 @@ using Matrix6d = Eigen::Matrix<double, 6, 6>;
 bool AllFinite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 
 bool PositiveFinite(double x) { return std::isfinite(x) && x > 0.0; }
+
+constexpr double kInnovationDof = 3.0;
+
+// Weight of a new sample in an exponentially weighted mean with time constant tau_s.
+double EwmaWeight(double dt_s, double tau_s) { return 1.0 - std::exp(-dt_s / tau_s); }
+
+// The (1 - p) quantile of chi-square(k) / k, Wilson-Hilferty: chi2/k is nearly normal after a
+// cube root, (chi2/k)^(1/3) ~ N(1 - 2/(9k), 2/(9k)); z is the standard normal quantile of 1 - p.
+double ChiSquareMeanQuantile(double k, double z) {
+  const double c = 2.0 / (9.0 * k);
+  const double r = 1.0 - c + z * std::sqrt(c);
+  return r * r * r;
+}
 
 }  // namespace
 
@@ -89,6 +104,26 @@ bool ImageDriftEstimator::Options::IsValid(std::string* error) const {
   if (max_consecutive_rejections < 1) return fail("max_consecutive_rejections must be >= 1");
   if (!PositiveFinite(reset_after_lost_s)) return fail("reset_after_lost_s must be > 0");
   if (!PositiveFinite(max_step_s)) return fail("max_step_s must be > 0");
+  if (!PositiveFinite(consistency_time_constant_s)) {
+    return fail("consistency_time_constant_s must be > 0");
+  }
+  if (!(std::isfinite(noise_level_time_constant_s) &&
+        noise_level_time_constant_s > consistency_time_constant_s)) {
+    return fail("noise_level_time_constant_s must be finite and > consistency_time_constant_s");
+  }
+  if (!PositiveFinite(inconsistency_z)) return fail("inconsistency_z must be > 0");
+  if (!(std::isfinite(max_process_noise_scale) && max_process_noise_scale >= 1.0)) {
+    return fail("max_process_noise_scale must be >= 1");
+  }
+  if (!(std::isfinite(feedforward_ramp_s) && feedforward_ramp_s >= 0.0)) {
+    return fail("feedforward_ramp_s must be >= 0");
+  }
+  if (!std::isfinite(feedforward_margin_horizon_s)) {
+    return fail("feedforward_margin_horizon_s must be finite");
+  }
+  if (!std::isfinite(feedforward_max_size_ratio)) {
+    return fail("feedforward_max_size_ratio must be finite");
+  }
   return true;
 }
 
@@ -107,6 +142,9 @@ void ImageDriftEstimator::Reset() {
   x_.setZero();
   P_.setZero();
   consecutive_rejections_ = 0;
+  nis_fast_ = nis_slow_ = kInnovationDof;
+  consistent_ = false;
+  process_noise_scale_ = 1.0;
   estimate_ = DriftEstimate{};
 }
 
@@ -130,12 +168,16 @@ const DriftEstimate& ImageDriftEstimator::Update(double t_s, const DriftInputs& 
     // Too many rejections in a row restart the filter, as the first box does.
     if (!estimate_.initialized) {  // NOLINT(bugprone-branch-clone)
       Initialize(t_s, in);
-    } else if (Correct(in.e_px)) {
+    } else if (double nis = 0.0; Correct(in.e_px, &nis)) {
       last_box_t_s_ = t_s;
       consecutive_rejections_ = 0;
       estimate_.updated = true;
+      UpdateConsistency(t_s, nis);
     } else if (++consecutive_rejections_ >= options_.max_consecutive_rejections) {
       Initialize(t_s, in);
+    } else {
+      // A gated box is an innovation far outside the bound: the model does not hold now.
+      UpdateConsistency(t_s, options_.innovation_gate_chi2);
     }
   }
   last_inputs_ = in;
@@ -153,8 +195,46 @@ void ImageDriftEstimator::Initialize(double t_s, const DriftInputs& in) {
   P_.diagonal() << r * r, r * r, r * r, d0 * d0, d0 * d0, d0 * d0;
   last_box_t_s_ = t_s;
   consecutive_rejections_ = 0;
+  // The noise level is kept across a re-initialisation (it is the sensor's); the consistency
+  // history is not (the filter starts afresh), so the feed-forward ramps in again from here.
+  nis_fast_ = kInnovationDof;
+  last_nis_t_s_ = t_s;
+  consistent_ = true;
+  consistent_since_s_ = t_s;
+  process_noise_scale_ = 1.0;
   estimate_.initialized = true;
   estimate_.updated = true;
+  estimate_.nis = 0.0;
+}
+
+double ImageDriftEstimator::ConsistencyBound(double dt_s) const {
+  const double a = EwmaWeight(dt_s, options_.consistency_time_constant_s);
+  // An EWMA of iid samples has the variance of a plain mean of (2 - a) / a samples.
+  const double effective_samples = (2.0 - a) / a;
+  return ChiSquareMeanQuantile(kInnovationDof * effective_samples, options_.inconsistency_z);
+}
+
+// The NIS of a consistent filter is chi-square(3) with mean 3 times the ratio of the true to the
+// assumed noise variance. The long window learns that level; the short window's mean over it
+// stays below ConsistencyBound unless the model stops holding (a walker stopping, starting or
+// turning faster than the drift's random walk allows). Then the drift's process noise is scaled
+// by the ratio (the level at which the innovations would be consistent again) and the
+// feed-forward is withheld until the ratio is back below the bound.
+void ImageDriftEstimator::UpdateConsistency(double t_s, double nis) {
+  const double dt = std::max(t_s - last_nis_t_s_, 1e-6);
+  last_nis_t_s_ = t_s;
+  const double clipped = std::min(nis, options_.innovation_gate_chi2 > 0.0
+                                           ? options_.innovation_gate_chi2
+                                           : std::numeric_limits<double>::max());
+  nis_fast_ += EwmaWeight(dt, options_.consistency_time_constant_s) * (clipped - nis_fast_);
+  nis_slow_ += EwmaWeight(dt, options_.noise_level_time_constant_s) * (clipped - nis_slow_);
+  const double ratio = nis_fast_ / std::max(nis_slow_, kInnovationDof);
+  const bool consistent = ratio <= ConsistencyBound(dt);
+  if (consistent && !consistent_) consistent_since_s_ = t_s;
+  consistent_ = consistent;
+  process_noise_scale_ =
+      consistent ? 1.0 : std::clamp(ratio, 1.0, options_.max_process_noise_scale);
+  estimate_.nis = nis;
 }
 
 // Heun's method over the step, using the rates measured at both ends, so that fast camera motion
@@ -178,7 +258,8 @@ void ImageDriftEstimator::Predict(double dt, const DriftInputs& in) {
   F.topRightCorner<3, 3>() = dt * Eigen::Matrix3d::Identity();
   Matrix6d Q = Matrix6d::Zero();
   const double qe = options_.error_process_std_px_per_sqrt_s;
-  const double qd = options_.drift_process_std_pxps_per_sqrt_s;
+  const double qd =
+      options_.drift_process_std_pxps_per_sqrt_s * std::sqrt(process_noise_scale_);
   Q.diagonal() << qe * qe * dt, qe * qe * dt, qe * qe * dt, qd * qd * dt, qd * qd * dt,
       qd * qd * dt;
   const Matrix6d P_next = F * P_ * F.transpose() + Q;
@@ -191,13 +272,14 @@ void ImageDriftEstimator::Predict(double dt, const DriftInputs& in) {
   P_ = 0.5 * (P_next + P_next.transpose());
 }
 
-bool ImageDriftEstimator::Correct(const Eigen::Vector3d& z) {
+bool ImageDriftEstimator::Correct(const Eigen::Vector3d& z, double* nis) {
   const Eigen::Vector3d innovation = z - x_.head<3>();
   const double r = options_.measurement_std_px;
   const Eigen::Matrix3d S = P_.topLeftCorner<3, 3>() + r * r * Eigen::Matrix3d::Identity();
   const Eigen::Matrix3d S_inv = S.inverse();
   if (!S_inv.allFinite()) return false;
   const double chi2 = innovation.dot(S_inv * innovation);
+  *nis = chi2;
   if (options_.innovation_gate_chi2 > 0.0 && !(chi2 <= options_.innovation_gate_chi2)) {
     return false;
   }
@@ -221,12 +303,58 @@ void ImageDriftEstimator::Publish(double t_s) {
     estimate_.drift_pxps.setZero();
     estimate_.drift_covariance.setZero();
     estimate_.time_since_box_s = 0.0;
+    estimate_.nis = 0.0;
+    estimate_.nis_ratio = 1.0;
+    estimate_.consistent = false;
+    estimate_.process_noise_scale = 1.0;
+    estimate_.feedforward_weight = 0.0;
+    estimate_.consistency_weight = 0.0;
+    estimate_.margin_weight = 0.0;
+    estimate_.acquired = false;
     return;
   }
   estimate_.error_px = x_.head<3>();
   estimate_.drift_pxps = x_.tail<3>();
   estimate_.drift_covariance = P_.bottomRightCorner<3, 3>();
   estimate_.time_since_box_s = t_s - last_box_t_s_;
+  estimate_.nis_ratio = nis_fast_ / std::max(nis_slow_, kInnovationDof);
+  estimate_.consistent = consistent_;
+  estimate_.process_noise_scale = process_noise_scale_;
+  const double ramp = options_.feedforward_ramp_s;
+  const double since = t_s - consistent_since_s_;
+  estimate_.consistency_weight =
+      !consistent_ ? 0.0 : (ramp > 0.0 ? std::clamp(since / ramp, 0.0, 1.0) : 1.0);
+  estimate_.margin_weight =
+      options_.feedforward_margin_horizon_s > 0.0
+          ? FeedForwardMarginWeight(options_.model, estimate_.error_px, estimate_.drift_pxps,
+                                    options_.feedforward_margin_horizon_s)
+          : 1.0;
+  const double kappa = options_.feedforward_max_size_ratio;
+  const double size_ratio = (options_.model.H_px + estimate_.error_px(2)) / options_.model.H_px;
+  estimate_.acquired = kappa <= 1.0 || (size_ratio <= kappa && size_ratio * kappa >= 1.0);
+  estimate_.feedforward_weight =
+      estimate_.acquired ? std::min(estimate_.consistency_weight, estimate_.margin_weight) : 0.0;
+}
+
+double FeedForwardMarginWeight(const models::ImageErrorModel& model, const Eigen::Vector3d& e_px,
+                               const Eigen::Vector3d& drift_pxps, double horizon_s) {
+  if (!e_px.allFinite() || !drift_pxps.allFinite() || !(horizon_s > 0.0)) return 0.0;
+  const auto& cam = model.camera;
+  // Image coordinates of the centre (u, v) and head top (v2), and their rate under -drift.
+  const double u = cam.cx_px + e_px(0);
+  const double v = cam.cy_px + e_px(1);
+  const double v2 = v - (e_px(2) + model.H_px);
+  const double rate_u = -drift_pxps(0);
+  const double rate_v = -drift_pxps(1);
+  const double rate_v2 = -(drift_pxps(1) - drift_pxps(2));
+  auto cap = [horizon_s](double p, double rate, double size) {
+    if (rate == 0.0) return 1.0;
+    const double margin = rate > 0.0 ? size - p : p;
+    if (!(margin > 0.0)) return 0.0;
+    return std::min(1.0, margin / (std::abs(rate) * horizon_s));
+  };
+  return std::min({cap(u, rate_u, cam.width_px), cap(v, rate_v, cam.height_px),
+                   cap(v2, rate_v2, cam.height_px)});
 }
 
 std::optional<Eigen::Vector3d> ServoDriftFeedForward(const models::ImageErrorModel& model,

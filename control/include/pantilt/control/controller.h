@@ -58,6 +58,8 @@ struct Diagnostics {
   int iterations = 0;         // optimizing controllers: solver iterations this step
   // Estimators (NaN when not running): image drift of the person (px/s) and their height.
   std::array<double, 3> drift_pxps{kNaN, kNaN, kNaN};
+  // The share of that drift fed forward this step, [0, 1] (NaN without drift feed-forward).
+  double drift_weight = kNaN;
   double height_estimate_m = kNaN;  // the estimator's latest solve (raw)
   double height_std_m = kNaN;
   bool height_confident = false;

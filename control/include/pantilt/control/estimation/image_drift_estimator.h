@@ -45,6 +45,18 @@ struct DriftEstimate {
   Eigen::Vector3d drift_pxps = Eigen::Vector3d::Zero();  // [d_u, d_v, d_v2]
   Eigen::Matrix3d drift_covariance = Eigen::Matrix3d::Zero();  // (px/s)^2
   double time_since_box_s = 0.0;
+  // Innovation consistency (README: "When the feed-forward switches itself off").
+  double nis = 0.0;        // this step's normalised innovation squared (3 dof); 0 without a box
+  double nis_ratio = 1.0;  // short-term mean NIS over the long-term (noise-level) mean
+  bool consistent = false; // nis_ratio below the chi-square bound of its window
+  double process_noise_scale = 1.0;  // the drift's process noise variance is scaled by this
+  // How much of the drift a controller should feed forward, in [0, 1]: 0 until initialised and
+  // while inconsistent, ramping to 1 over feedforward_ramp_s once consistent.
+  double feedforward_weight = 0.0;
+  // The parts of that weight: consistency ramp, image-margin cap, acquisition rule.
+  double consistency_weight = 0.0;
+  double margin_weight = 0.0;
+  bool acquired = false;
 };
 
 class ImageDriftEstimator final {
@@ -67,6 +79,29 @@ class ImageDriftEstimator final {
     // Steps longer than this (or backwards in time) are not predicted across: re-initialise. A
     // repeated time only corrects.
     double max_step_s = 0.5;
+    // Consistency of the innovations: mean NIS over a short window (EWMA time constant), against
+    // the long-term mean (the noise level the filter actually sees, which may differ from
+    // measurement_std_px). The ratio is bounded under a consistent filter by the chi-square
+    // quantile of the short window's effective sample count at this standard-normal quantile
+    // (2.33: 1 % false alarms, Wilson-Hilferty).
+    double consistency_time_constant_s = 0.2;
+    double noise_level_time_constant_s = 5.0;
+    double inconsistency_z = 2.33;
+    // While inconsistent, the drift's process noise variance is scaled by the NIS ratio (at most
+    // this), so the filter catches up with a walker who stops, starts or turns.
+    double max_process_noise_scale = 25.0;
+    // The feed-forward weight ramps from 0 to 1 over this long once consistent (after a
+    // (re)initialisation and after every inconsistency).
+    double feedforward_ramp_s = 0.5;
+    // Image margin: fed forward, a drift that has stopped being true (a walker who stops) moves
+    // each tracked point at -d until the filter notices. The weight is capped so that this
+    // motion over this horizon (the filter's lag to a stop) keeps the centre and the head top
+    // inside the image: w <= margin_px / (|rate_pxps| * horizon). <= 0 disables the cap.
+    double feedforward_margin_horizon_s = 1.0;
+    // Acquisition: no feed-forward while the box's half height is off the target H by more than
+    // this factor either way (the controller's own transient changes the geometry faster than
+    // the drift's random walk follows). <= 1 disables the rule.
+    double feedforward_max_size_ratio = 1.5;
 
     bool IsValid(std::string* error) const;
   };
@@ -85,13 +120,17 @@ class ImageDriftEstimator final {
 
   const DriftEstimate& estimate() const { return estimate_; }
   const Options& options() const { return options_; }
+  // The NIS-ratio bound below which the innovations count as consistent (from the options and
+  // the control period `dt_s`, which sets the short window's effective sample count).
+  double ConsistencyBound(double dt_s) const;
   // Full 6x6 covariance of [e, d].
   const Eigen::Matrix<double, 6, 6>& covariance() const { return P_; }
 
  private:
   void Initialize(double t_s, const DriftInputs& in);
   void Predict(double dt_s, const DriftInputs& in);
-  bool Correct(const Eigen::Vector3d& z_px);
+  bool Correct(const Eigen::Vector3d& z_px, double* nis);
+  void UpdateConsistency(double t_s, double nis);
   void Publish(double t_s);
 
   Options options_;
@@ -101,8 +140,21 @@ class ImageDriftEstimator final {
   double last_t_s_ = 0.0;
   double last_box_t_s_ = 0.0;
   int consecutive_rejections_ = 0;
+  double nis_fast_ = 3.0;  // EWMA of the NIS, short window
+  double nis_slow_ = 3.0;  // EWMA of the NIS, long window
+  double last_nis_t_s_ = 0.0;
+  bool consistent_ = false;
+  double consistent_since_s_ = 0.0;
+  double process_noise_scale_ = 1.0;
   DriftEstimate estimate_;
 };
+
+// The image-margin cap of Options::feedforward_margin_horizon_s for the filtered errors `e_px` and
+// drift `drift_pxps`: 1 when every tracked point (centre u, v; head top v2) stays inside the image
+// while moving at -drift for `horizon_s`, else the largest weight that keeps it inside; 0 when a
+// point is already outside the image in the direction it would move.
+double FeedForwardMarginWeight(const models::ImageErrorModel& model, const Eigen::Vector3d& e_px,
+                               const Eigen::Vector3d& drift_pxps, double horizon_s);
 
 // Servo feed-forward. The servo law solves M [V, omega_alpha, omega_beta]^T = -K e - M_w omega_r;
 // with the drift it targets -K e - d instead. The system is linear in its right-hand side, so the
