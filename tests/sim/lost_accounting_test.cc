@@ -1,8 +1,10 @@
 #include "pantilt/sim/lost_accounting.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -131,12 +133,20 @@ TEST(LostAccounting, RefusedBoxesAreCountedAndReported) {
   std::istringstream lines(csv.str());
   std::string header, row;
   std::getline(lines, header);
-  const std::string column = ",box_refused";
-  ASSERT_NE(header.find(column), std::string::npos) << header;
-  // box_refused is the last column (no bystanders): row 12's ends in 1.
+  const auto cells = [](const std::string& line) {
+    std::vector<std::string> out;
+    std::istringstream in(line);
+    for (std::string cell; std::getline(in, cell, ',');) out.push_back(cell);
+    return out;
+  };
+  const std::vector<std::string> names = cells(header);
+  const auto column = std::find(names.begin(), names.end(), "box_refused");
+  ASSERT_NE(column, names.end()) << header;
+  const auto index = static_cast<std::size_t>(column - names.begin());
   for (int i = 0; i <= 12; ++i) std::getline(lines, row);
-  EXPECT_EQ(row.back(), '1') << row;
-  EXPECT_EQ(header.substr(header.size() - column.size()), column);
+  EXPECT_EQ(cells(row).at(index), "1") << row;
+  std::getline(lines, row);  // row 13: accepted
+  EXPECT_EQ(cells(row).at(index), "0") << row;
 }
 
 TEST(LostAccounting, NoSamplesGiveNullNotZero) {
