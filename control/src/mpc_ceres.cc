@@ -346,7 +346,7 @@ class CeresSolver final : public MpcSolver {
       case ceres::CONVERGENCE: return SolveStatus::kSolved;
       case ceres::NO_CONVERGENCE:
         return s.message.find("time") != std::string::npos ? SolveStatus::kDeadline
-                                                           : SolveStatus::kAcceptable;
+                                                           : SolveStatus::kCapped;
       default: return SolveStatus::kFailed;
     }
   }

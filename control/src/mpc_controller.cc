@@ -92,6 +92,7 @@ Command MpcController::Compute(const Observation& obs) {
 
   InputVec u;
   bool solved = false;
+  bool ran_solver = false;
   stats_.status = SolveStatus::kFailed;
   stats_.iterations = 0;
   if (Usable(obs)) {
@@ -104,6 +105,7 @@ Command MpcController::Compute(const Observation& obs) {
       in.fov_weight = std::clamp(obs.prediction_weight, 1e-6, 1.0);
     }
     const MpcSolution sol = solver_->Solve(in);
+    ran_solver = true;
     have_solved_ = true;
     last_solve_t_s_ = obs.t_s;
     ++stats_.solves;
@@ -112,7 +114,8 @@ Command MpcController::Compute(const Observation& obs) {
     stats_.cost = sol.cost;
     stats_.max_slack = sol.max_slack;
     const bool usable_status =
-        sol.status == SolveStatus::kSolved || sol.status == SolveStatus::kAcceptable;
+        sol.status == SolveStatus::kSolved || sol.status == SolveStatus::kAcceptable ||
+        sol.status == SolveStatus::kCapped;
     // A tiny tolerance: the interior point keeps bounds up to its own round-off.
     if (usable_status && !sol.inputs.empty() &&
         Inside(sol.inputs[0], lo.array() - 1e-9, hi.array() + 1e-9)) {
@@ -135,7 +138,8 @@ Command MpcController::Compute(const Observation& obs) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
           .count();
   diagnostics_.solve_ms = stats_.solve_ms;
-  diagnostics_.solver_status = ToString(stats_.status);
+  // A step that ran no solve (unusable observation) has no solver status.
+  diagnostics_.solver_status = ran_solver ? ToString(stats_.status) : "";
   diagnostics_.iterations = stats_.iterations;
   return ToCommand(u);
 }

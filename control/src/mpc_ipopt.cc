@@ -235,8 +235,8 @@ class IpoptSolver final : public MpcSolver {
     if (tnlp_->deadline_hit()) return SolveStatus::kDeadline;
     switch (rs) {
       case Ipopt::Solve_Succeeded: return SolveStatus::kSolved;
-      case Ipopt::Solved_To_Acceptable_Level:
-      case Ipopt::Maximum_Iterations_Exceeded: return SolveStatus::kAcceptable;
+      case Ipopt::Solved_To_Acceptable_Level: return SolveStatus::kAcceptable;
+      case Ipopt::Maximum_Iterations_Exceeded: return SolveStatus::kCapped;
       default: return SolveStatus::kFailed;
     }
   }

@@ -65,6 +65,7 @@ const char* ToString(SolveStatus s) {
   switch (s) {
     case SolveStatus::kSolved: return "solved";
     case SolveStatus::kAcceptable: return "acceptable";
+    case SolveStatus::kCapped: return "capped";
     case SolveStatus::kDeadline: return "deadline";
     case SolveStatus::kFailed: return "failed";
   }

@@ -168,7 +168,13 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
   double se_u = 0, se_v = 0, se_h = 0, effort = 0;
   int settled_in_image = 0, visible = 0;
   std::vector<double> solve;
+  std::vector<double> iterations;
+  int capped = 0;
   for (const TraceRow& r : rows) {
+    if (!r.diagnostics.solver_status.empty()) {
+      iterations.push_back(r.diagnostics.iterations);
+      capped += r.diagnostics.solver_status == "capped" ? 1 : 0;
+    }
     const auto& c = r.command;
     effort += c.V_r_mps * c.V_r_mps + c.omega_r_radps * c.omega_r_radps +
               c.omega_alpha_radps * c.omega_alpha_radps + c.omega_beta_radps * c.omega_beta_radps;
@@ -207,6 +213,12 @@ Metrics ComputeMetrics(const Scenario& s, const std::vector<TraceRow>& rows, boo
     m.rms_e_u_px = std::sqrt(se_u / settled_in_image);
     m.rms_e_v_px = std::sqrt(se_v / settled_in_image);
     m.rms_e_h_px = std::sqrt(se_h / settled_in_image);
+  }
+  m.solves = static_cast<int>(iterations.size());
+  if (!iterations.empty()) {
+    m.solver_iterations_p50 = Percentile(iterations, 0.50);
+    m.solver_iterations_p99 = Percentile(iterations, 0.99);
+    m.capped_fraction = static_cast<double>(capped) / static_cast<double>(iterations.size());
   }
   if (timed) {
     m.solve_ms_p50 = Percentile(solve, 0.50);
@@ -295,6 +307,10 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
                                     {"lost_steps", m.lost_steps},
                                     {"control_effort", m.control_effort}};
   LostMetricsJson(m, &metrics);
+  metrics["solves"] = m.solves;
+  metrics["solver_iterations_p50"] = number_or_null(m.solver_iterations_p50);
+  metrics["solver_iterations_p99"] = number_or_null(m.solver_iterations_p99);
+  metrics["capped_fraction"] = number_or_null(m.capped_fraction);
   // Untimed runs write null rather than a made-up zero.
   for (const auto& [key, value] : {std::pair{"solve_ms_p50", m.solve_ms_p50},
                                    std::pair{"solve_ms_p99", m.solve_ms_p99},

@@ -348,7 +348,9 @@ TEST(MpcOptions, TimingIsCheckedAgainstTheControlPeriod) {
   EXPECT_FALSE(o.IsValid(nullptr));
 }
 
-// N = 10, 20, 40 all solve from a cold start with both backends.
+// N = 10, 20, 40 all give a usable plan from a cold start with both backends. The cold start
+// does not converge within the iteration caps (Ipopt 5, Ceres 4 LM steps): its status is
+// "capped" (it read "acceptable" before capped had its own status), and its iterate is used.
 TEST(MpcHorizons, AllHorizonsSolve) {
   for (MpcBackend b : {MpcBackend::kIpopt, MpcBackend::kCeres}) {
     for (int n : {10, 20, 40}) {
@@ -357,8 +359,10 @@ TEST(MpcHorizons, AllHorizonsSolve) {
       ClosedLoopHarness h(o.problem.model, TypicalStart(), o.problem.limits.control_period_s);
       mpc.Compute(h.Observe());
       EXPECT_TRUE(mpc.stats().status == SolveStatus::kSolved ||
-                  mpc.stats().status == SolveStatus::kAcceptable)
+                  mpc.stats().status == SolveStatus::kAcceptable ||
+                  mpc.stats().status == SolveStatus::kCapped)
           << ToString(mpc.stats().status) << " N = " << n;
+      EXPECT_EQ(mpc.stats().fallback, FallbackKind::kNone) << " N = " << n;
       EXPECT_EQ(static_cast<int>(mpc.last_plan().inputs.size()), n);
     }
   }

@@ -5,5 +5,5 @@ pantilt_add_test_executable(sim_tests
           world_room_test.cc
           lost_accounting_test.cc lost_scenarios_test.cc
           latency_loop_test.cc mount_offsets_test.cc
-          limit_check_test.cc sub_quantum_rate_test.cc
+          limit_check_test.cc sub_quantum_rate_test.cc solver_metrics_test.cc
   LIBS pantilt::sim)

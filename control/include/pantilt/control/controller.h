@@ -54,7 +54,8 @@ struct Diagnostics {
   bool fallback = false;    // the primary law could not produce this command
   bool target_lost = false; // the command is the lost-target behaviour
   bool limited = false;     // the limit layer changed the command
-  std::string solver_status;  // optimizing controllers: solved, acceptable, deadline, failed
+  // Optimizing controllers: solved, acceptable, capped, deadline, failed; empty: no solve ran.
+  std::string solver_status;
   int iterations = 0;         // optimizing controllers: solver iterations this step
   // Estimators (NaN when not running): image drift of the person (px/s) and their height.
   std::array<double, 3> drift_pxps{kNaN, kNaN, kNaN};

@@ -65,6 +65,13 @@ struct Metrics {
   double height_within_5pct_s = std::numeric_limits<double>::quiet_NaN();
   double height_confident_s = std::numeric_limits<double>::quiet_NaN();
   double height_covered_fraction = std::numeric_limits<double>::quiet_NaN();
+  // Optimizing controllers: the steps that ran the solver (a solver status in the trace), their
+  // iteration counts' p50 / p99 and the share stopped by the iteration cap (status "capped");
+  // NaN (null in summary.json) without any solve.
+  int solves = 0;
+  double solver_iterations_p50 = std::numeric_limits<double>::quiet_NaN();
+  double solver_iterations_p99 = std::numeric_limits<double>::quiet_NaN();
+  double capped_fraction = std::numeric_limits<double>::quiet_NaN();
   bool timed = false;             // solve times were measured (else the solve_ms_* are unset)
   double solve_ms_p50 = 0.0;
   double solve_ms_p99 = 0.0;

@@ -14,7 +14,16 @@ enum class HessianMode { kGaussNewton, kExact };
 
 enum class SolveStatus {
   kSolved,      // converged to tolerance
-  kAcceptable,  // stopped early (iteration cap, acceptable level) with a usable plan
+  // Stopped at the acceptable level with a usable plan. Ipopt: an iterate whose scaled overall
+  // NLP error (dual infeasibility, constraint violation, complementarity) is below
+  // acceptable_tol = 100 * tolerance, with constraint violation and complementarity below
+  // Ipopt's acceptable_constr_viol_tol / acceptable_compl_inf_tol (1e-2); acceptable_iter = 1,
+  // so the first such iterate ends the solve (hence "solved" is rare).
+  kAcceptable,
+  // Stopped by the iteration cap (max_iterations, Ceres: ceres_max_iterations) before the
+  // acceptable level: the iterate is returned and used (real-time-iteration style), but it is
+  // not a converged plan.
+  kCapped,
   kDeadline,    // stopped by the per-solve deadline
   kFailed,      // no usable plan
 };
