@@ -1,4 +1,13 @@
-// Simulator throughput and the reference law's cost per call.
+// Simulator throughput, the reference law's cost per call, and the Ipopt MPC's solve CPU time per scenario.
+#include <time.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
 #include <benchmark/benchmark.h>
 
 #include "pantilt/control/servo_law.h"
@@ -54,6 +63,84 @@ void BM_PaperCircleClosedLoop(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_PaperCircleClosedLoop)->Unit(benchmark::kMillisecond);
+
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5)];
+}
+
+// Passes everything through to the controller it wraps and records the CPU time of each
+// Compute call that ran a solve (the solve dominates it; the simulator runs in this thread
+// too, but outside Compute).
+class CpuTimedController final : public control::Controller {
+ public:
+  explicit CpuTimedController(std::unique_ptr<control::Controller> inner)
+      : inner_(std::move(inner)) {}
+  control::Command Compute(const control::Observation& o) override {
+    const double t0 = ThreadCpuMs();
+    const control::Command c = inner_->Compute(o);
+    const double dt = ThreadCpuMs() - t0;
+    if (!inner_->diagnostics().solver_status.empty()) cpu_ms.push_back(dt);
+    return c;
+  }
+  void Reset() override { inner_->Reset(); }
+  std::string name() const override { return inner_->name(); }
+  control::ParameterList Parameters() const override { return inner_->Parameters(); }
+  control::Diagnostics diagnostics() const override { return inner_->diagnostics(); }
+  void NotifyApplied(const control::Command& a) override { inner_->NotifyApplied(a); }
+  bool FollowsPredictions() const override { return inner_->FollowsPredictions(); }
+  bool SetImageDrift(const std::array<double, 3>& d) override { return inner_->SetImageDrift(d); }
+  bool SetHeightConstraint(const models::HeightConstraint& h) override {
+    return inner_->SetHeightConstraint(h);
+  }
+
+  std::vector<double> cpu_ms;
+
+ private:
+  std::unique_ptr<control::Controller> inner_;
+};
+
+// The Ipopt MPC in closed loop on a shipped scenario (20 s, seed 1, untimed, so the solves are
+// those of `follow_sim --duration 20 --set mpc.horizon=N`): the CPU time of the controller
+// calls that solved, and the iteration and capped figures of the run.
+void BM_IpoptScenario(benchmark::State& state, const char* scenario, const char* hessian) {
+  const int horizon = static_cast<int>(state.range(0));
+  const sim::Scenario s = sim::LoadScenario(
+      scenario, {"duration_s=20", "mpc.horizon=" + std::to_string(horizon),
+                 std::string("mpc.hessian=") + hessian});
+  std::vector<double> cpu_ms;
+  sim::Metrics m;
+  for (auto _ : state) {
+    CpuTimedController c(sim::MakeController("mpc-ipopt", s, robot::Timing::kUntimed));
+    const sim::RunResult r = sim::RunClosedLoop(s, c, sim::RunOptions{});
+    cpu_ms.insert(cpu_ms.end(), c.cpu_ms.begin(), c.cpu_ms.end());
+    m = r.metrics;
+  }
+  state.counters["cpu_p50_ms"] = Percentile(cpu_ms, 0.50);
+  state.counters["cpu_p99_ms"] = Percentile(cpu_ms, 0.99);
+  state.counters["iter_p50"] = m.solver_iterations_p50;
+  state.counters["iter_p99"] = m.solver_iterations_p99;
+  state.counters["capped_pct"] = 100.0 * m.capped_fraction;
+  state.counters["solves"] = m.solves;
+}
+#define PANTILT_IPOPT_SCENARIO(name, scenario, hessian)                               \
+  BENCHMARK_CAPTURE(BM_IpoptScenario, name, scenario, hessian)                        \
+      ->Arg(10)->Arg(20)->Arg(40)->Iterations(1)->Unit(benchmark::kMillisecond)
+PANTILT_IPOPT_SCENARIO(paper_circle_gn, "paper-circle", "gauss_newton");
+PANTILT_IPOPT_SCENARIO(pan_limit_gn, "pan-limit", "gauss_newton");
+PANTILT_IPOPT_SCENARIO(indoor_gn, "indoor", "gauss_newton");
+PANTILT_IPOPT_SCENARIO(outdoor_gn, "outdoor", "gauss_newton");
+PANTILT_IPOPT_SCENARIO(paper_circle_exact, "paper-circle", "exact");
+PANTILT_IPOPT_SCENARIO(pan_limit_exact, "pan-limit", "exact");
+PANTILT_IPOPT_SCENARIO(indoor_exact, "indoor", "exact");
+PANTILT_IPOPT_SCENARIO(outdoor_exact, "outdoor", "exact");
 
 }  // namespace
 
