@@ -69,10 +69,7 @@ std::unique_ptr<control::Controller> MakeController(const std::string& name,
     for (const auto& n : ControllerNames()) known += " " + n;
     throw std::invalid_argument("unknown controller '" + name + "' (known:" + known + ")");
   }
-  control::estimation::PersonPredictorOptions predictor;
-  predictor.camera = c.camera;
-  predictor.mount_height_m = c.rig.mount_height_m;
-  predictor.body.height_m = c.controller.assumed_person_height_m;
+  const control::estimation::PersonPredictorOptions predictor = PersonPredictorOptionsFor(c);
   auto safe = std::make_unique<control::SafeController>(std::move(inner), c.controller.limits,
                                                         c.camera, &predictor);
   // Inside the estimators (they date a box back by its latency themselves and see it as

@@ -222,6 +222,15 @@ bool RobotConfig::FitsDynamixel(std::string* error) const {
   return true;
 }
 
+control::estimation::PersonPredictorOptions PersonPredictorOptionsFor(const RobotConfig& r) {
+  control::estimation::PersonPredictorOptions o;
+  o.camera = r.camera;
+  o.mount_height_m = r.rig.mount_height_m;
+  o.mount_offsets = r.rig.mount_offsets;
+  o.body.height_m = r.controller.assumed_person_height_m;
+  return o;
+}
+
 control::CommandLimits CommandLimitsFor(const RobotConfig& r) {
   control::CommandLimits l = r.controller.limits;  // its policies
   l.base_speed = {r.rig.base_speed.max_rate, r.rig.base_speed.max_accel};

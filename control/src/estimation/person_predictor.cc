@@ -37,14 +37,6 @@ models::RigPose<double> CapturePoseOf(const Observation& obs) {
   return rig;
 }
 
-// The ray through pixel (u, v) in the odometry frame.
-Eigen::Vector3d Ray(const models::PinholeCamera& cam, const models::RigPose<double>& rig,
-                    double u_px, double v_px) {
-  const Eigen::Vector3d in_camera((u_px - cam.cx_px) / cam.fx_px, (v_px - cam.cy_px) / cam.fy_px,
-                                  1.0);
-  return models::WorldFromCameraRotation(rig.theta_rad, rig.alpha_rad, rig.beta_rad) * in_camera;
-}
-
 double Wrap(double a) { return std::remainder(a, 2.0 * M_PI); }
 
 bool Finite(const Observation& o) {
@@ -62,6 +54,7 @@ bool PersonPredictorOptions::IsValid(std::string* error) const {
   };
   std::string why;
   if (!camera.IsValid(&why)) return fail("camera is not valid");
+  if (!mount_offsets.IsValid(&why)) return fail("mount offsets are not valid");
   if (!(body.height_m > 0.0) || !(mount_height_m >= 0.0) ||
       !(body.centre_height_m() > mount_height_m - 10.0)) {
     return fail("person height must be > 0 and mount height >= 0");
@@ -102,19 +95,35 @@ bool PersonPredictor::Measure(const Observation& obs, Eigen::Vector2d* position_
                               Eigen::Matrix2d* cov_m2) const {
   if (!obs.valid || !Finite(obs) || !(obs.v2_px < obs.v_px)) return false;
   const models::RigPose<double> rig = CapturePoseOf(obs);
-  const Eigen::Vector3d centre = Ray(options_.camera, rig, obs.u_px, obs.v_px);
-  const Eigen::Vector3d head = Ray(options_.camera, rig, obs.u_px, obs.v2_px);
-  const double centre_h = centre.head<2>().norm(), head_h = head.head<2>().norm();
-  if (!(centre_h > 1e-9) || !(head_h > 1e-9)) return false;
-  const double tan_centre = centre.z() / centre_h, tan_head = head.z() / head_h;
-  if (!(std::atan(tan_head) - std::atan(tan_centre) > options_.min_elevation_gap_rad)) {
+  const auto& cam = options_.camera;
+  const Eigen::Matrix3d world_r_camera =
+      models::WorldFromCameraRotation(rig.theta_rad, rig.alpha_rad, rig.beta_rad);
+  const Eigen::Vector3d centre_in_camera((obs.u_px - cam.cx_px) / cam.fx_px,
+                                         (obs.v_px - cam.cy_px) / cam.fy_px, 1.0);
+  const Eigen::Vector3d centre_ray = world_r_camera * centre_in_camera;
+  const double centre_h = centre_ray.head<2>().norm();
+  if (!(centre_h > 1e-9)) return false;
+  // The centre point at ground distance d is d * a in the camera frame, the head top
+  // d * a + rise * up (up: the world's vertical in the camera frame). A tilted camera draws the
+  // person's vertical slanted, so the head top is not in the centre's column: solve the head's
+  // row, (v2 - cy) / fy = (d a_y + rise up_y) / (d a_z + rise up_z), for d.
+  const Eigen::Vector3d a = centre_in_camera / centre_h;
+  const Eigen::Vector3d up = world_r_camera.row(2).transpose();
+  const double rise = head_above_camera_m_ - centre_above_camera_m_;
+  const double t = (obs.v2_px - cam.cy_px) / cam.fy_px;
+  const double denominator = a.y() - t * a.z();
+  if (!(denominator > 0.0)) return false;
+  const double d = rise * (t * up.z() - up.y()) / denominator;
+  if (!(d > 0.0) || !std::isfinite(d)) return false;
+  // Too small an angle between the centre and head top: the distance is not determined.
+  const double tan_centre = centre_ray.z() / centre_h;
+  if (!(std::atan(tan_centre + rise / d) - std::atan(tan_centre) >
+        options_.min_elevation_gap_rad)) {
     return false;
   }
-  // Both points stand at the same ground distance d: their heights above the camera differ by
-  // d (tan_head - tan_centre) = head - centre height.
-  const double d = (head_above_camera_m_ - centre_above_camera_m_) / (tan_head - tan_centre);
-  const Eigen::Vector2d dir = centre.head<2>() / centre_h;
-  *position_m = Eigen::Vector2d(rig.x_m, rig.y_m) + d * dir;
+  const Eigen::Vector2d dir = centre_ray.head<2>() / centre_h;
+  const Eigen::Vector3d lens = models::CameraCentreInWorld(rig, Mount());
+  *position_m = lens.head<2>() + d * dir;
   const Eigen::Vector2d side(-dir.y(), dir.x());
   const double range_std = options_.range_relative_std * d;
   const double side_std = options_.bearing_std_rad * d;
@@ -208,8 +217,8 @@ PredictedImage PersonPredictor::Project(const Observation& obs, double max_off_a
   const auto& cam = options_.camera;
   const Eigen::Vector3d centre_w(x_(0), x_(1), options_.mount_height_m + centre_above_camera_m_);
   const Eigen::Vector3d head_w(x_(0), x_(1), options_.mount_height_m + head_above_camera_m_);
-  Eigen::Vector3d c = models::WorldToCamera(rig, options_.mount_height_m, centre_w);
-  const Eigen::Vector3d h = models::WorldToCamera(rig, options_.mount_height_m, head_w);
+  Eigen::Vector3d c = models::WorldToCamera(rig, Mount(), centre_w);
+  const Eigen::Vector3d h = models::WorldToCamera(rig, Mount(), head_w);
   const double lateral = c.head<2>().norm();
   const double off_axis = std::atan2(lateral, c.z());
   // The person's image height at their distance, for the head top of a clamped point.

@@ -154,6 +154,8 @@ double DefaultCommandTimeout_s(double control_hz);
 
 // The limit layer's limits, taken from the rig's joints so that both agree.
 control::CommandLimits CommandLimitsFor(const RobotConfig& config);
+// The lost-person predictor the limit layer gets: this camera and mount, the assumed height.
+control::estimation::PersonPredictorOptions PersonPredictorOptionsFor(const RobotConfig& config);
 // The error model a controller uses: the camera and H with the *assumed* height.
 models::ImageErrorModel ControllerModelFor(const RobotConfig& config);
 // The drivers' options for this robot (ids, modes, joint limits, geometry, timeouts).

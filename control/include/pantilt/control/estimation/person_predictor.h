@@ -1,9 +1,9 @@
 // Where the followed person is while nobody sees them: a (decaying-)velocity Kalman filter on the
 // person's ground position in the odometry frame (the frame the wheel odometry dead-reckons,
 // start pose at its origin). Each accepted box gives a position: the bearing of the centre
-// point's ray, the distance from the angle between the centre and head-top rays and the
-// person's height (the paper's height constraint: the assumed height, or the estimated one
-// once the controller applies it, SetHeightConstraint). Without a box the filter keeps predicting
+// point's ray, and the ground distance at which the head top, half the person's height above
+// the centre, projects onto the box's top row (the paper's height constraint: the assumed
+// height, or the estimated one once the controller applies it, SetHeightConstraint). Without a box the filter keeps predicting
 // from the last velocity, and the robot's own motion (odometry, joint encoders) turns that into
 // a bearing and distance from the camera, with an uncertainty that grows with time.
 //
@@ -19,12 +19,14 @@
 #include "pantilt/control/controller.h"
 #include "pantilt/models/body.h"
 #include "pantilt/models/camera.h"
+#include "pantilt/models/frames.h"
 
 namespace pantilt::control::estimation {
 
 struct PersonPredictorOptions {
   models::PinholeCamera camera;
   double mount_height_m = 0.7;
+  models::MountOffsets mount_offsets;  // where the optical centre sits (robot.mount_offsets)
   models::PersonBody body;  // the assumed person (controller.assumed_person_height_m) until
                             // SetHeightConstraint
   double bearing_std_rad = 0.05;     // of the centre ray from one box (latency, lag, noise)
@@ -94,6 +96,7 @@ class PersonPredictor final {
 
  private:
   void Refresh(const Observation& obs);
+  models::CameraMount Mount() const { return {options_.mount_height_m, options_.mount_offsets}; }
 
   PersonPredictorOptions options_;
   double centre_above_camera_m_;
