@@ -1,6 +1,8 @@
 // The person predictor (estimation/person_predictor.h) against the forward projection, and the
 // limit layer's predicted search and re-acquisition gate (command_limiter.h).
 #include <cmath>
+#include <map>
+#include <vector>
 #include <memory>
 
 #include <Eigen/Dense>
@@ -41,7 +43,8 @@ Observation Seen(double t_s, double x_m, double y_m, const models::RigPose<doubl
   obs.odom_theta_rad = rig.theta_rad;
   obs.score = 1.0;
   models::PersonImage<double> img;
-  if (models::ProjectPerson(o.camera, o.mount_height_m, rig, x_m, y_m, o.body, &img) &&
+  if (models::ProjectPerson(o.camera, models::CameraMount{o.mount_height_m, o.mount_offsets}, rig,
+                            x_m, y_m, o.body, &img) &&
       o.camera.Contains(img.u_px, img.v_px) && o.camera.Contains(img.head_u_px, img.v2_px)) {
     obs.valid = true;
     obs.u_px = img.u_px;
@@ -68,13 +71,39 @@ TEST(PersonPredictor, MeasureInvertsTheProjection) {
       EXPECT_GT(cov.determinant(), 0.0);
     }
   }
-  // Tilted and off-centre, the box's column is the centre's, not the head's: close, not exact.
-  const models::RigPose<double> rig{0.0, 0.0, 0.0, 0.0, 0.3};
-  Eigen::Vector2d z;
-  Eigen::Matrix2d cov;
-  ASSERT_TRUE(p.Measure(Seen(0.0, 2.5, 0.6, rig), &z, &cov));
-  EXPECT_NEAR(z.x(), 2.5, 0.1);
-  EXPECT_NEAR(z.y(), 0.6, 0.05);
+}
+
+// Tilted up and off-centre, the camera draws the person's vertical slanted: the head top is not
+// in the box's (the centre's) column. The distance comes from the head's row alone, so the
+// position is still exact, for close walkers seen at the tilt limit and through a mount whose
+// lens sits off the pan axis too. (Taking the ray through the centre's column at the head's row
+// put a 1.95 m walker 0.8 m away at 2.4 m, and the search tilted down, away from them.)
+TEST(PersonPredictor, MeasureIsExactForATiltedCameraAndAnOffsetMount) {
+  PersonPredictorOptions o = Options();
+  o.mount_offsets = {-0.06, 0.02, 0.04, 0.03};
+  PersonPredictor p(o);
+  std::map<double, int> measured;  // per tilt
+  // Distances at which the whole person fits the image at that tilt (400 px focal length).
+  const std::map<double, std::vector<double>> distances_at_tilt{
+      {-0.3, {4.5, 6.0}}, {0.4, {1.0, 1.5, 2.5}}, {1.0, {0.3, 0.38}}};
+  for (const auto& [tilt, distances] : distances_at_tilt) {
+    for (double off_axis : {-0.5, -0.2, 0.3, 0.55}) {
+      for (double d : distances) {
+        const models::RigPose<double> rig{0.3, -0.4, 0.5, 0.7, tilt};
+        const double heading = rig.theta_rad + rig.alpha_rad + off_axis;
+        const double x = 0.3 + d * std::cos(heading), y = -0.4 + d * std::sin(heading);
+        const Observation obs = Seen(0.0, x, y, rig, o);
+        if (!obs.valid) continue;
+        Eigen::Vector2d z;
+        Eigen::Matrix2d cov;
+        ASSERT_TRUE(p.Measure(obs, &z, &cov)) << tilt << " " << off_axis << " " << d;
+        EXPECT_NEAR(z.x(), x, 1e-9) << tilt << " " << off_axis << " " << d;
+        EXPECT_NEAR(z.y(), y, 1e-9) << tilt << " " << off_axis << " " << d;
+        ++measured[tilt];
+      }
+    }
+  }
+  EXPECT_EQ(measured.size(), 3u);  // every tilt saw the person somewhere in the image
 }
 
 // A walker crossing at 0.8 m/s, seen for 2 s, then predicted for 1 s without a box: the
@@ -365,7 +394,9 @@ TEST(PredictedSearch, TheMpcIsGivenThePredictedPointsWeightedByTheirUncertainty)
 // refused and counted, a good one accepted; the person themselves, near the prediction, is
 // accepted whatever the score.
 TEST(ReacquisitionGate, RefusesAFarBoxWithAPoorScore) {
-  Loop loop = MakeLoop(false);
+  CommandLimits limits = PredictLimits();
+  limits.reacquire_min_score = 0.6;  // a tracker whose score is an appearance match
+  Loop loop = MakeLoop(false, limits);
   const models::RigPose<double> rig{0.0, 0.0, 0.0, 0.0, 0.1};
   double t = 0.0;
   for (; t < 1.0; t += kDt) loop.safe->Compute(Seen(t, 3.0, 0.0, rig));
