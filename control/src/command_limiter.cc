@@ -88,8 +88,11 @@ bool CommandLimits::IsValid(std::string* error) const {
   if (!(2.0 * search_pan_margin_rad < pan_max_rad - pan_min_rad)) {
     return fail("search pan margin leaves no pan range");
   }
-  if (!(reacquire_gate_chi2 > 0.0) || !(reacquire_min_score >= 0.0)) {
-    return fail("re-acquisition gate must be > 0 and its minimum score >= 0");
+  if (!(search_view_share > 0.0 && search_view_share <= 1.0)) {
+    return fail("search_view_share must be in (0, 1]");
+  }
+  if (!(reacquire_gate_chi2 > 0.0) || !(reacquire_min_score >= 0.0 && reacquire_min_score <= 1.0)) {
+    return fail("re-acquisition gate must be > 0 and its minimum score in [0, 1]");
   }
   if (!(pan_rate_quantum_radps >= 0.0) || !(tilt_rate_quantum_radps >= 0.0) ||
       !std::isfinite(pan_rate_quantum_radps) || !std::isfinite(tilt_rate_quantum_radps)) {
@@ -159,14 +162,17 @@ SafeController::SafeController(std::unique_ptr<Controller> inner, const CommandL
 // A box after at least one step without one must agree with the prediction (a gate that grows
 // with its uncertainty) or look like the person (score); otherwise it is refused and counted.
 // A far box that looks right restarts the prediction from it.
+// Every box is checked against the prediction, not only the first one after a loss: a tracker
+// that jumps from a covered person to a look-alike keeps reporting a confident track, and its
+// box arrives without any gap (rendered pillar-turnback: FlowTrack++'s S_t is 1.0 on the
+// bystander). A box outside the gate is taken only with a score above reacquire_min_score, and
+// then the prediction restarts from it.
 bool SafeController::AcceptBox(const Observation& obs) {
   if (!predictor_) return true;
-  const estimation::PersonPrediction& p = predictor_->prediction();
-  const bool returning = p.valid && p.since_box_s > 1.5 * limits_.control_period_s;
-  if (returning) {
+  if (predictor_->prediction().valid) {
     const double m2 = predictor_->GateDistance2(obs);
     const bool agrees = !std::isfinite(m2) || m2 <= limits_.reacquire_gate_chi2;
-    if (!agrees && obs.score < limits_.reacquire_min_score) {
+    if (!agrees && !(obs.score > limits_.reacquire_min_score)) {
       ++refused_boxes_;
       return false;
     }
@@ -253,8 +259,11 @@ bool SafeController::SearchActive() const {
 }
 
 // Aims the camera at the predicted person: the pan at their bearing as far as its range (less
-// the margin) allows, the base turning the rest; the tilt at their centre, or higher when their
-// head would be above the image. The rate, acceleration and position limits come after.
+// the margin) allows, the base turning the rest. The tilt moves only when the predicted centre
+// or head top would lie outside search_view_share of the image, and then just far enough: a
+// person lost sideways is not looked for at another tilt (whose aim rests on the assumed
+// height, and which a reacquiring controller then inherits as a tilt rate). The rate,
+// acceleration and position limits come after.
 Command SafeController::SearchCommand(const Observation& obs) const {
   const estimation::PersonPrediction& p = predictor_->prediction();
   Command cmd;
@@ -266,16 +275,24 @@ Command SafeController::SearchCommand(const Observation& obs) const {
   }
   // Turning the base counter-clockwise lowers the bearing relative to it.
   cmd.omega_r_radps = limits_.search_yaw_gain_per_s * (p.bearing_rad - pan_aim);
-  const double d = std::max(p.distance_m, 0.1);
-  const double centre = std::atan2(predictor_->centre_above_camera_m(), d);
-  const double head = std::atan2(predictor_->head_above_camera_m(), d);
-  const double image_top = std::atan(camera_.cy_px / camera_.fy_px);
-  const double tilt_aim = std::clamp(std::max(centre, head - 0.9 * image_top),
-                                     limits_.tilt_min_rad, limits_.tilt_max_rad);
   if (std::isfinite(obs.beta_rad)) {
-    cmd.omega_beta_radps = limits_.search_gain_per_s * (tilt_aim - obs.beta_rad);
+    cmd.omega_beta_radps = limits_.search_gain_per_s * (SearchTiltAim(obs.beta_rad) - obs.beta_rad);
   }
   return cmd;
+}
+
+double SafeController::SearchTiltAim(double tilt_rad) const {
+  const double d = std::max(predictor_->prediction().distance_m, 0.1);
+  const double centre = std::atan2(predictor_->centre_above_camera_m(), d);
+  const double head = std::atan2(predictor_->head_above_camera_m(), d);
+  const double share = limits_.search_view_share;
+  const double above = share * std::atan(camera_.cy_px / camera_.fy_px);
+  const double below = share * std::atan((camera_.height_px - camera_.cy_px) / camera_.fy_px);
+  // Tilts with the head top below the image's top and the centre above its bottom.
+  const double lowest = head - above, highest = centre + below;
+  const double aim = lowest <= highest ? std::clamp(tilt_rad, lowest, highest)
+                                       : 0.5 * (lowest + highest);  // too tall to fit: split
+  return std::clamp(aim, limits_.tilt_min_rad, limits_.tilt_max_rad);
 }
 
 // After the search: the pan goes back and forth between its limits less the margin, starting

@@ -75,8 +75,8 @@ controller:
   # true: a box older than the control step is predicted to now through the encoder and
   # odometry history (the threaded follow_robot delivers every box with its age)
   latency_compensation: false
-  lost_target: {policy: sweep, sweep_rate_radps: 0.3, image_margin_px: 0, search_timeout_s: 3,
-                reacquire_gate_chi2: 13.8, reacquire_min_score: 0.6}
+  lost_target: {policy: predict, sweep_rate_radps: 0.3, image_margin_px: 0, search_timeout_s: 3,
+                reacquire_gate_chi2: 13.8, reacquire_min_score: 1}
   estimation: {drift_feedforward: false, height: false, smooth_path: true, pixel_std_px: 2,
                height_prior_m: 1.7, height_prior_std_m: 0.3}
 mpc:

@@ -17,7 +17,6 @@ sensor:
   model: noisy
   noise_px: 1.0
   latency_s: 0.05
-# The predicted search (not yet the default: on the shipped walkers it costs visibility with
-# drift feed-forward; control/README.md) is what this scenario exercises.
+# The predicted search (the default lost-target policy) is what this scenario exercises.
 controller:
   lost_target: {policy: predict}

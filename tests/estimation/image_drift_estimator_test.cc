@@ -541,8 +541,10 @@ TEST_P(DriftFeedForward, ReducesTheServoLawsTrackingErrorOnAWalker) {
   const sim::Scenario s = sim::LoadScenario(
       name, {"duration_s=15", std::string("controller.saturation=") + saturation});
   auto plain = sim::MakeController("servo", s);
+  // The same limit layer as the factory's, lost-person predictor included.
+  const PersonPredictorOptions predictor = robot::PersonPredictorOptionsFor(s);
   SafeController compensated(std::make_unique<DriftCompensatedServo>(s), sim::CommandLimitsFor(s),
-                             s.camera);
+                             s.camera, &predictor);
   const sim::RunResult a = sim::RunClosedLoop(s, *plain, sim::RunOptions{});
   const sim::RunResult b = sim::RunClosedLoop(s, compensated, sim::RunOptions{});
   const auto rms = [](const sim::Metrics& m) {

@@ -112,9 +112,10 @@ TEST(FaultsInTheLoop, FailedReArmsNeverLeaveAServoDrivenWithItsWatchdogOff) {
   const sim::Scenario circle = sim::LoadScenario("paper-circle", {});
   settings.onset_s = DefaultOnset_s(circle);
   // Re-arms are rare at 1 %: which seeds need one shifts with every change to the commands (the
-  // rate quanta did), so the test runs six and asks that some re-arm and none drives unguarded.
+  // rate quanta did, the predicted search did), so the test runs at least six, and on until one
+  // re-arms (at most 16), and asks that some re-arm and none drives unguarded.
   std::size_t rearms = 0;
-  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+  for (std::uint64_t seed = 1; seed <= 16 && (seed <= 6 || rearms == 0); ++seed) {
     settings.seed = seed;
     const FaultResult r = RunFaultCase(circle, Case("corrupt-1pct"), settings);
     rearms += r.watchdog_rearms;

@@ -119,6 +119,50 @@ TEST(VisionInTheLoop, TrackerFailsBehindThePillarAndRecoversWhenThePersonReappea
   EXPECT_EQ(r.metrics.limit_violations, 0);
 }
 
+// Issue 19, safe re-acquisition, through the rendered camera: on pillar-turnback the walker goes
+// behind the pillar with their look-alike (sprite 1) standing in view to the right. FlowTrack++
+// jumps to the look-alike without a gap and with a confident score (S_t 1.0), so only the
+// prediction can tell: the limit layer refuses the jump, counts it, and searches where the
+// walker went. What this does not do (control/README.md): once the prediction's uncertainty has
+// grown to cover the look-alike (about 0.6 s here) it is taken, since nothing in the tracker's
+// score separates the two people.
+TEST(VisionInTheLoop, TheJumpToALookAlikeIsRefusedAndCounted) {
+  const Scenario s = LoadScenario(
+      "pillar-turnback", {"sensor.model=vision", "camera.width_px=320", "camera.height_px=240",
+                          "camera.fx_px=100", "target.H_px=35", "duration_s=3"});
+  auto c = MakeController("servo", s);
+  RunOptions options;
+  std::vector<VisionFrame> frames;
+  options.vision.on_frame = [&frames](const VisionFrame& f) { frames.push_back(f); };
+  const RunResult r = RunClosedLoop(s, *c, options);
+  ASSERT_EQ(frames.size(), r.rows.size());
+  const std::string timeline = Timeline(frames);
+  // The tracker's jump: a box whose centre lies more than 20 px (of 320) from the one before.
+  const auto centre_u = [](const PixelBox& b) { return b.x_px + 0.5 * b.width_px; };
+  std::size_t jump = 0, last_box = 0;
+  for (std::size_t i = 1; i < frames.size() && jump == 0; ++i) {
+    if (!frames[i].has_box) continue;
+    if (last_box > 0 && std::abs(centre_u(frames[i].box) - centre_u(frames[last_box].box)) > 20.0) {
+      jump = i;
+    }
+    last_box = i;
+  }
+  ASSERT_GT(jump, 0u) << "the tracker never left the walker: the scene no longer tests this\n"
+                      << timeline;
+  EXPECT_GT(frames[jump].score, 0.9) << "the look-alike's score is no longer confident";
+  EXPECT_TRUE(r.rows[jump].diagnostics.box_refused) << "the jump reached the controller";
+  EXPECT_TRUE(r.rows[jump].diagnostics.target_lost);
+  EXPECT_LT(IoU(frames[jump].box, frames[jump].target_truth), 0.1) << "not a jump off the walker";
+  // Refused, not taken, for a while: no box off the walker reaches the controller.
+  const auto on_walker = [](const VisionFrame& f) { return IoU(f.box, f.target_truth) > 0.3; };
+  for (std::size_t i = jump; i < jump + 12 && i < r.rows.size(); ++i) {
+    EXPECT_FALSE(frames[i].has_box && !on_walker(frames[i]) && !r.rows[i].diagnostics.box_refused)
+        << "look-alike box taken " << (i - jump) << " frames after the jump\n" << timeline;
+  }
+  EXPECT_GE(r.metrics.refused_boxes, 12);
+  EXPECT_EQ(r.metrics.limit_violations, 0);
+}
+
 TEST(VisionInTheLoop, RenderingAndTrackingAreDeterministic) {
   std::ostringstream a, b;
   WriteTraceCsv(RunVision(1.5).rows, a);

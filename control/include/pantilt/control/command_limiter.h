@@ -44,7 +44,7 @@ struct CommandLimits {
   double tilt_max_rad = 1.0;
   double control_period_s = 0.025;      // the accel limits act per period
   SaturationMode saturation = SaturationMode::kUniform;
-  LostTargetPolicy lost_policy = LostTargetPolicy::kSweep;
+  LostTargetPolicy lost_policy = LostTargetPolicy::kPredict;
   double lost_sweep_rate_radps = 0.3;   // pan rate towards where the person was last seen
   double image_margin_px = 0.0;         // a box point closer than this to a border counts as out
   // kPredict: follow the prediction this long after the last accepted box, or until its bearing
@@ -54,17 +54,22 @@ struct CommandLimits {
   double search_max_bearing_std_rad = 1.0;
   double search_pan_margin_rad = 0.3;   // the base turns once the pan target is this near a limit
   double search_gain_per_s = 4.0;       // pan and tilt rate per rad of aim error
+  // The search keeps the predicted centre and head top inside this share of the half image
+  // (the rest is room for the prediction's error and the assumed height's).
+  double search_view_share = 0.8;
   double search_yaw_gain_per_s = 2.0;   // base yaw rate per rad of bearing beyond the pan's reach
   // Predicted points further off the optical axis are drawn at this angle (outside the image of
   // any lens up to 140 degrees across).
   double search_max_off_axis_rad = 1.3;
   // MPC weight of the predicted points: s^2 / (s^2 + bearing_std^2) with s this.
   double prediction_weight_std_rad = 0.2;
-  // A box after a loss is accepted if within this squared Mahalanobis distance of the prediction
-  // (2 dof; 13.8 leaves out 0.1 % of true returns), or if its score is at least
-  // reacquire_min_score (the tracker's appearance-gated confidence); otherwise refused.
+  // A box is accepted if within this squared Mahalanobis distance of the prediction (2 dof;
+  // 13.8 leaves out 0.1 % of true boxes), or if its score is above reacquire_min_score;
+  // otherwise refused (and the person counts as lost). 1: no score overrides the gate, since the
+  // default tracker's score is 1.0 on a look-alike; a tracker whose score is an appearance
+  // match (FlowTrack++ with its appearance model) may be given less.
   double reacquire_gate_chi2 = 13.8;
-  double reacquire_min_score = 0.6;
+  double reacquire_min_score = 1.0;
   // The smallest pan and tilt rate step the motors take (a Dynamixel's 0.229 rpm); 0: exact.
   // The output is a whole number of quanta, with the rounding residual carried to the next
   // period (first-order sigma-delta), so that the mean rate is the one asked for: rounding
@@ -128,6 +133,7 @@ class SafeController final : public Controller {
   bool AcceptBox(const Observation& obs);
   Command LostTargetCommand() const;
   Command SearchCommand(const Observation& obs) const;
+  double SearchTiltAim(double tilt_rad) const;
   Command SweepCommand(const Observation& obs);
   bool SearchActive() const;
   Command LimitRatesAndAccelerations(const Command& cmd) const;

@@ -53,7 +53,7 @@ struct Metrics {
   int out_of_reach_steps = 0;
   std::vector<double> reacquire_s;
   int reacquire_missed = 0;
-  int refused_boxes = 0;  // returning boxes the re-acquisition gate refused
+  int refused_boxes = 0;  // boxes the re-acquisition gate refused (far from the prediction)
   double control_effort = 0.0;    // mean of V^2 + omega_r^2 + omega_alpha^2 + omega_beta^2
   // Height estimation (NaN when off). Applied: the height behind the controller's lambdas; raw:
   // the estimator's latest solve. within_5pct: from when on the applied height stays within 5 %
