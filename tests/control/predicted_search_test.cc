@@ -317,6 +317,8 @@ TEST(PredictedSearch, PansTowardsWhereThePersonWentThenTheBaseTakesOverThenSweep
   Command c = loop.safe->Compute(lost);
   EXPECT_TRUE(loop.safe->diagnostics().searching);
   EXPECT_GT(c.omega_alpha_radps, 0.0) << "towards the predicted person (to the left)";
+  // Lost sideways with centre and head top inside the image's rows at this tilt: the tilt stays.
+  EXPECT_EQ(c.omega_beta_radps, 0.0);
   // The person is predicted far to the left, beyond the pan's reach: the pan aims at its limit
   // less the margin, the base turns counter-clockwise for the rest.
   lost.alpha_rad = 0.3;
