@@ -131,7 +131,8 @@ BENCHMARK(BM_FlowTrackFailedFrame)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond
 // The named configurations of the dev-set tables (tracker_config.h), one Track() per iteration.
 const std::vector<std::string>& Configs() {
   static const std::vector<std::string> configs = {
-      "plain", "plain,backbone=v2", "plain,backbone=v3", "default", "default,backbone=v1"};
+      "plain", "plain,backbone=v2", "plain,backbone=v3", "default", "default,backbone=v1",
+      "default,graph=reference", "plain,graph=reference"};
   return configs;
 }
 
@@ -140,37 +141,39 @@ void BM_TrackConfig(benchmark::State& state) {
   TrackRenderedWalk(state, ParseTrackerConfig(spec).tracker);
   state.SetLabel(spec);
 }
-BENCHMARK(BM_TrackConfig)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackConfig)->DenseRange(0, 6)->Unit(benchmark::kMillisecond);
 
-// Stages of one tracking frame.
+// Stages of one tracking frame; the last argument picks the graph (0 fast, 1 reference).
 void BM_StageBackbone(benchmark::State& state) {
   cv::setNumThreads(1);
   const auto version = static_cast<NanoTrackVersion>(state.range(0));
   const int size = static_cast<int>(state.range(1));
-  NanoTrackNets nets("", version);
+  const auto graph = static_cast<NanoTrackGraph>(state.range(2));
+  NanoTrackNets nets("", version, graph);
   const cv::Mat frame = Frame(0).bgr;
   const cv::Mat crop = CropSquare(frame, {320, 240}, 200, size, cv::Scalar(100, 100, 100));
   nets.Features(crop);
   for (auto _ : state) benchmark::DoNotOptimize(nets.Features(crop));
   state.SetLabel(std::string(ToString(version)) + " " + std::to_string(size) + "x" +
-                 std::to_string(size));
+                 std::to_string(size) + " " + ToString(graph));
 }
 BENCHMARK(BM_StageBackbone)
-    ->ArgsProduct({{0, 1, 2}, {kExemplarSizePx, kInstanceSizePx}})
+    ->ArgsProduct({{0, 1, 2}, {kExemplarSizePx, kInstanceSizePx}, {0, 1}})
     ->Unit(benchmark::kMillisecond);
 
 void BM_StageHead(benchmark::State& state) {
   cv::setNumThreads(1);
   const auto version = static_cast<NanoTrackVersion>(state.range(0));
-  NanoTrackNets nets("", version);
+  const auto graph = static_cast<NanoTrackGraph>(state.range(1));
+  NanoTrackNets nets("", version, graph);
   const cv::Mat frame = Frame(0).bgr;
   const cv::Mat z = nets.Features(CropSquare(frame, {320, 240}, 100, kExemplarSizePx, {}));
   const cv::Mat x = nets.Features(CropSquare(frame, {320, 240}, 200, kInstanceSizePx, {}));
   nets.Head(z, x);
   for (auto _ : state) benchmark::DoNotOptimize(nets.Head(z, x));
-  state.SetLabel(ToString(version));
+  state.SetLabel(std::string(ToString(version)) + " " + ToString(graph));
 }
-BENCHMARK(BM_StageHead)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StageHead)->ArgsProduct({{0, 1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // DIS (ultrafast) between two 255 x 255 grey crops: once per frame for the flow-guided search,
 // once more per stored frame (K) for the aggregation.

@@ -16,7 +16,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   python3-matplotlib python3-numpy   # plots, with Debian's /usr/bin/python3
-  python3-onnx             # scripts/rewrite_onnx_clip.py (offline: the shipped NanoTrack v2/v3 heads)
+  python3-onnx             # scripts/rewrite_onnx_{clip,speed}.py (the shipped NanoTrack graphs; a test remakes the fast ones)
   # Slurm and munge: the job-array templates (scripts/slurm) and their program test, which starts
   # its own daemons from a temporary folder (scripts/slurm/local_cluster.sh)
   munge slurm-client slurmctld slurmd

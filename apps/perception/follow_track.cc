@@ -212,6 +212,7 @@ int Run(const Args& args) {
                             {"fps", fps_json},
                             {"config", args.config},
                             {"backbone", ToString(options.backbone)},
+                            {"graph", ToString(options.graph)},
                             {"flow_frames", options.flow_frames},
                             {"recovery", options.recovery}};
   if (!csv.flush()) {

@@ -143,7 +143,7 @@ bool FlowTrackOptions::IsValid(std::string* error) const {
 FlowTrackPP::FlowTrackPP(const FlowTrackOptions& options, PersonDetector* confirm_detector)
     : options_(Validated(options)),
       confirm_detector_(confirm_detector),
-      nets_(options.model_dir, options.backbone),
+      nets_(options.model_dir, options.backbone, options.graph),
       score_size_(nets_.geometry().score_size),
       flow_(cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_ULTRAFAST)),
       window_(HanningWindow(score_size_)),

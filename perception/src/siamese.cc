@@ -11,10 +11,13 @@
 namespace pantilt::perception {
 namespace {
 
-std::string NetFile(const std::string& dir, NanoTrackVersion version, const std::string& part) {
+std::string NetFile(const std::string& dir, NanoTrackVersion version, NanoTrackGraph graph,
+                    const std::string& part) {
   // v3 is published without the onnx-simplifier suffix.
-  const std::string name = std::string("nanotrack_") + part +
-                           (version == NanoTrackVersion::kV3 ? ".onnx" : "_sim.onnx");
+  const char* suffix = graph == NanoTrackGraph::kFast     ? "_fast.onnx"
+                       : version == NanoTrackVersion::kV3 ? ".onnx"
+                                                          : "_sim.onnx";
+  const std::string name = std::string("nanotrack_") + part + suffix;
   if (dir.empty()) return AssetPath(std::string("models/nanotrack-") + ToString(version) + "/" + name);
   return RequireFile((std::filesystem::path(dir) / name).string());
 }
@@ -33,15 +36,26 @@ const char* ToString(NanoTrackVersion version) {
   return "unknown";
 }
 
+const char* ToString(NanoTrackGraph graph) {
+  return graph == NanoTrackGraph::kFast ? "fast" : "reference";
+}
+
+NanoTrackGraph ParseNanoTrackGraph(const std::string& name) {
+  if (name == "fast") return NanoTrackGraph::kFast;
+  if (name == "reference") return NanoTrackGraph::kReference;
+  throw std::invalid_argument("unknown NanoTrack graph '" + name + "' (fast or reference)");
+}
+
 NanoTrackGeometry GeometryOf(NanoTrackVersion version) {
   if (version == NanoTrackVersion::kV3) return {96, 15};
   return {kFeatureChannels, kScoreSize};
 }
 
-NanoTrackNets::NanoTrackNets(const std::string& model_dir, NanoTrackVersion version)
+NanoTrackNets::NanoTrackNets(const std::string& model_dir, NanoTrackVersion version,
+                             NanoTrackGraph graph)
     : geometry_(GeometryOf(version)),
-      backbone_(cv::dnn::readNetFromONNX(NetFile(model_dir, version, "backbone"))),
-      head_(cv::dnn::readNetFromONNX(NetFile(model_dir, version, "head"))) {
+      backbone_(cv::dnn::readNetFromONNX(NetFile(model_dir, version, graph, "backbone"))),
+      head_(cv::dnn::readNetFromONNX(NetFile(model_dir, version, graph, "head"))) {
   backbone_.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
   head_.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
 }

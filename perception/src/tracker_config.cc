@@ -47,6 +47,13 @@ const std::map<std::string, Setter>& Setters() {
            Bad(k, v, "expected v1, v2 or v3");
          }
        }},
+      {"graph", [](TrackerConfig* c, const std::string& k, const std::string& v) {
+         try {
+           c->tracker.graph = ParseNanoTrackGraph(v);
+         } catch (const std::invalid_argument&) {
+           Bad(k, v, "expected fast or reference");
+         }
+       }},
       {"k", [](TrackerConfig* c, const std::string& k, const std::string& v) {
          c->tracker.flow_frames = ParseInt(k, v);
        }},

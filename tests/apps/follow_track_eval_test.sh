@@ -121,6 +121,7 @@ expect_error "nan.csv:2" "$bin/follow_eval" --pred "$out/nan.csv" --gt "$gt"
   >/dev/null || fail "follow_track --config plain --backbone v3 failed"
 check_boxes "$out/v3/boxes.csv" tracking
 grep -q '"backbone": "v3"' "$out/v3/summary.json" || fail "summary.json does not name backbone v3"
+grep -q '"graph": "fast"' "$out/v3/summary.json" || fail "summary.json does not name the fast graph"
 grep -q '"config": "plain"' "$out/v3/summary.json" || fail "summary.json does not name the config"
 eval_v3="$("$bin/follow_eval" --pred "$out/v3/boxes.csv" --gt "$gt")" || fail "follow_eval (v3) failed"
 check_eval "$eval_v3" 0.5 || fail "follow_eval (plain v3): $eval_v3"

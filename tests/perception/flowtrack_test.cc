@@ -2,6 +2,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -106,6 +107,71 @@ TEST(NanoTrackNetsTest, GeometryReadFromTheGraphs) {
   EXPECT_EQ(GeometryOf(NanoTrackVersion::kV3).score_size, 15);
   EXPECT_DOUBLE_EQ(GridToCropPx(7, 15), kInstanceCentrePx);  // v3's middle cell
   EXPECT_DOUBLE_EQ(GridToCropPx(8, 16), kInstanceCentrePx);
+}
+
+double RelativeDifference(const cv::Mat& a, const cv::Mat& b) {
+  return cv::norm(a, b, cv::NORM_L2) / cv::norm(b, cv::NORM_L2);
+}
+
+// The fast graphs (scripts/rewrite_onnx_speed.py: 5x5 / 4x4 depthwise kernels split into 3x3
+// parts, narrow maps widened, the pointwise correlation's MatMul as a 1x1 Conv) compute the
+// reference graphs' function: only float summation order differs.
+TEST_F(FlowTrackTest, FastGraphsComputeTheReferenceFunction) {
+  WorldScene scene = BaseScene();
+  scene.people.push_back(Person(1, 0, 5.0, 0.2));
+  const RenderedFrame frame = Render(scene, 0);
+  const cv::Rect2d box = frame.people[0].box_px;
+  const cv::Point2d centre(box.x + 0.5 * box.width, box.y + 0.5 * box.height);
+  const cv::Scalar pad = cv::mean(frame.bgr);
+  const cv::Mat z_crop = CropSquare(frame.bgr, centre, 1.5 * box.height, kExemplarSizePx, pad);
+  const cv::Mat x_crop = CropSquare(frame.bgr, centre + cv::Point2d(12, -5), 3.0 * box.height,
+                                    kInstanceSizePx, pad);
+  for (const NanoTrackVersion v :
+       {NanoTrackVersion::kV1, NanoTrackVersion::kV2, NanoTrackVersion::kV3}) {
+    NanoTrackNets fast("", v, NanoTrackGraph::kFast);
+    NanoTrackNets reference("", v, NanoTrackGraph::kReference);
+    const cv::Mat z = reference.Features(z_crop);
+    const cv::Mat x = reference.Features(x_crop);
+    EXPECT_LT(RelativeDifference(fast.Features(z_crop), z), 1e-5) << ToString(v);
+    EXPECT_LT(RelativeDifference(fast.Features(x_crop), x), 1e-5) << ToString(v);
+    const HeadOutput a = fast.Head(z, x);
+    const HeadOutput b = reference.Head(z, x);
+    EXPECT_LT(cv::norm(a.score, b.score, cv::NORM_INF), 1e-4) << ToString(v);
+    EXPECT_GT(cv::norm(b.score, cv::NORM_INF), 0.5) << ToString(v);  // the walker is found
+    for (const auto& [fa, fb] : {std::pair{a.left, b.left}, std::pair{a.top, b.top},
+                                 std::pair{a.right, b.right}, std::pair{a.bottom, b.bottom}}) {
+      EXPECT_LT(RelativeDifference(fa, fb), 1e-5) << ToString(v);
+    }
+  }
+}
+
+// The same, end to end: the default tracker gives the same boxes with either graph. Each box
+// places the next crop, so the graphs' 1e-7 relative differences grow to a few hundredths of a
+// pixel over these 12 frames (0.045 px at most when this was written); a wrong graph is off by
+// pixels.
+TEST_F(FlowTrackTest, DefaultTracksTheSameWithTheReferenceGraph) {
+  WorldScene scene = BaseScene();
+  scene.people.push_back(Person(1, 0, 6.0, 0.3));
+  FlowTrackOptions reference_options;
+  reference_options.graph = NanoTrackGraph::kReference;
+  FlowTrackPP fast{FlowTrackOptions{}};
+  FlowTrackPP reference(reference_options);
+  const RenderedFrame first = Render(scene, 0);
+  fast.Init(first.bgr, first.people[0].box_px);
+  reference.Init(first.bgr, first.people[0].box_px);
+  for (int k = 1; k <= 12; ++k) {
+    scene.people[0].x_m = 6.0 - 0.1 * k;
+    scene.people[0].y_m = 0.3 - 0.04 * k;
+    const RenderedFrame frame = Render(scene, k);
+    const TrackResult a = fast.Track(frame.bgr);
+    const TrackResult b = reference.Track(frame.bgr);
+    EXPECT_NEAR(a.box_px.x, b.box_px.x, 0.2) << "frame " << k;
+    EXPECT_NEAR(a.box_px.y, b.box_px.y, 0.2) << "frame " << k;
+    EXPECT_NEAR(a.box_px.width, b.box_px.width, 0.2) << "frame " << k;
+    EXPECT_NEAR(a.box_px.height, b.box_px.height, 0.2) << "frame " << k;
+    EXPECT_NEAR(a.score, b.score, 1e-3) << "frame " << k;
+    EXPECT_GT(IoU(a.box_px, frame.people[0].box_px), 0.5) << "frame " << k;
+  }
 }
 
 TEST_F(FlowTrackTest, FollowsWalkerThroughScaleChangeWithFlowAggregation) {
@@ -290,8 +356,8 @@ TEST(FlowTrackOptionsTest, MissingModelNamesTheFile) {
     FlowTrackPP tracker(options);
     FAIL() << "missing models must throw";
   } catch (const std::runtime_error& e) {
-    // The default backbone is v3, published without the _sim suffix.
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/models/nanotrack_backbone.onnx"),
+    // The default is v3's fast graph (scripts/rewrite_onnx_speed.py).
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/models/nanotrack_backbone_fast.onnx"),
               std::string::npos)
         << e.what();
   }

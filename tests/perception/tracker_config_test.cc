@@ -68,6 +68,17 @@ TEST(TrackerConfigTest, OverridesApplyInOrder) {
   EXPECT_EQ(c.confirm_detector, "fastestdet");
 }
 
+TEST(TrackerConfigTest, GraphChoice) {
+  EXPECT_EQ(ParseTrackerConfig("default").tracker.graph, NanoTrackGraph::kFast);
+  EXPECT_EQ(ParseTrackerConfig("plain").tracker.graph, NanoTrackGraph::kFast);
+  EXPECT_EQ(ParseTrackerConfig("default,graph=reference").tracker.graph,
+            NanoTrackGraph::kReference);
+  EXPECT_EQ(ParseTrackerConfig("plain,graph=reference,graph=fast").tracker.graph,
+            NanoTrackGraph::kFast);
+  EXPECT_EQ(ParseNanoTrackGraph(ToString(NanoTrackGraph::kReference)), NanoTrackGraph::kReference);
+  EXPECT_THROW(ParseNanoTrackGraph("Fast"), std::invalid_argument);
+}
+
 void ExpectError(const std::string& spec, const std::string& fragment) {
   try {
     ParseTrackerConfig(spec);
@@ -82,6 +93,7 @@ TEST(TrackerConfigTest, BadSpecsNameTheKey) {
   ExpectError("fancy", "unknown preset 'fancy'");
   ExpectError("k=2,plain", "preset name may only come first");
   ExpectError("backbone=v9", "backbone=v9");
+  ExpectError("graph=slow", "graph=slow: expected fast or reference");
   ExpectError("k=two", "k=two");
   ExpectError("k=1.5", "whole number");
   ExpectError("recovery=yes", "recovery=yes");

@@ -44,6 +44,7 @@ struct TrackResult {
 // are off (the README says why for each).
 struct FlowTrackOptions {
   NanoTrackVersion backbone = NanoTrackVersion::kV3;
+  NanoTrackGraph graph = NanoTrackGraph::kFast;  // same function as the reference, faster
   std::string model_dir;  // empty: assets/models/nanotrack-<backbone>
 
   // Siamese branch (published NanoTrack settings).

@@ -37,6 +37,14 @@ inline double GridToCropPx(int i, int score_size = kScoreSize) {
 enum class NanoTrackVersion { kV1, kV2, kV3 };
 const char* ToString(NanoTrackVersion version);
 
+// Which graph files run the networks. Both compute the same function (equal up to float
+// summation order): `kReference` is the published graph (v2 / v3 heads with the Clip rewrite),
+// `kFast` the same graph rewritten by scripts/rewrite_onnx_speed.py around OpenCV 4.6's slow
+// depthwise and MatMul paths (about 0.6x the CPU time; perception/README.md "Speed").
+enum class NanoTrackGraph { kFast, kReference };
+const char* ToString(NanoTrackGraph graph);
+NanoTrackGraph ParseNanoTrackGraph(const std::string& name);  // fast | reference
+
 // What differs between the versions (read from their graphs).
 struct NanoTrackGeometry {
   int channels = kFeatureChannels;  // feature channels: 48 (v1, v2), 96 (v3)
@@ -47,10 +55,12 @@ NanoTrackGeometry GeometryOf(NanoTrackVersion version);
 class NanoTrackNets final {
  public:
   // Loads the backbone and head of `version` from `model_dir` (empty:
-  // assets/models/nanotrack-<version>; v1 / v2 files nanotrack_{backbone,head}_sim.onnx, v3
+  // assets/models/nanotrack-<version>): the fast graph nanotrack_{backbone,head}_fast.onnx, or
+  // the reference graph (v1 / v2 nanotrack_{backbone,head}_sim.onnx, v3
   // nanotrack_{backbone,head}.onnx). Throws std::runtime_error naming a missing file.
   explicit NanoTrackNets(const std::string& model_dir,
-                         NanoTrackVersion version = NanoTrackVersion::kV1);
+                         NanoTrackVersion version = NanoTrackVersion::kV1,
+                         NanoTrackGraph graph = NanoTrackGraph::kFast);
 
   // Features of a BGR crop (127 x 127 -> 1xCx8x8, 255 x 255 -> 1xCx16x16), CV_32F, owned.
   cv::Mat Features(const cv::Mat& crop_bgr);

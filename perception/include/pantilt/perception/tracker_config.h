@@ -18,7 +18,7 @@ struct TrackerConfig {
 FlowTrackOptions PlainNanoTrackOptions(NanoTrackVersion backbone = NanoTrackVersion::kV1);
 
 // SPEC = [PRESET][,key=value]... with PRESET `default` (FlowTrackOptions{}) or `plain`; keys:
-//   backbone=v1|v2|v3  k=N  interval=N  flow_search=0|1  smoothing=X  distractors=0|1
+//   backbone=v1|v2|v3  graph=fast|reference  k=N  interval=N  flow_search=0|1  smoothing=X  distractors=0|1
 //   coast=0|1  recovery=0|1  confirm=none|yolo|fastestdet  appearance=0|1  reid=0|1
 //   size_lr=X  window=X  penalty_k=X  th_low=X  th_high=X
 // Throws std::invalid_argument naming the key for an unknown key, a bad value or options that
