@@ -78,9 +78,9 @@ void BM_Detector(benchmark::State& state) {
 BENCHMARK(BM_Detector)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // One Track() call per iteration on a short pre-rendered walk, looped (the re-Init at the end
-// of the walk is not timed).
-void TrackRenderedWalk(benchmark::State& state, const FlowTrackOptions& options) {
-  cv::setNumThreads(1);
+// of the walk is not timed). `threads` = OpenCV's thread count (the target is one core).
+void TrackRenderedWalk(benchmark::State& state, const FlowTrackOptions& options, int threads = 1) {
+  cv::setNumThreads(threads);
   constexpr int kFrames = 30;
   std::vector<RenderedFrame> frames;
   for (int k = 0; k <= kFrames; ++k) frames.push_back(Frame(k));
@@ -142,6 +142,32 @@ void BM_TrackConfig(benchmark::State& state) {
   state.SetLabel(spec);
 }
 BENCHMARK(BM_TrackConfig)->DenseRange(0, 6)->Unit(benchmark::kMillisecond);
+
+// The default on every core OpenCV's thread pool may use, against one thread ("CPU" then sums
+// over this thread only; read the wall column).
+void BM_TrackDefaultThreads(benchmark::State& state) {
+  const int threads = state.range(0) == 0 ? cv::getNumberOfCPUs() : 1;
+  TrackRenderedWalk(state, FlowTrackOptions{}, threads);
+  cv::setNumThreads(1);
+  state.SetLabel(std::to_string(threads) + " thread(s)");
+}
+BENCHMARK(BM_TrackDefaultThreads)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Start-up: reading and setting up the backbone and head (one search-crop pass and one head pass
+// included, as OpenCV allocates on the first forward).
+void BM_LoadNets(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const auto graph = static_cast<NanoTrackGraph>(state.range(0));
+  const cv::Mat crop(kInstanceSizePx, kInstanceSizePx, CV_8UC3, cv::Scalar(90, 120, 100));
+  const cv::Mat exemplar(kExemplarSizePx, kExemplarSizePx, CV_8UC3, cv::Scalar(90, 120, 100));
+  for (auto _ : state) {
+    NanoTrackNets nets("", NanoTrackVersion::kV3, graph);
+    const cv::Mat z = nets.Features(exemplar);
+    benchmark::DoNotOptimize(nets.Head(z, nets.Features(crop)).score.data);
+  }
+  state.SetLabel(std::string("v3 ") + ToString(graph));
+}
+BENCHMARK(BM_LoadNets)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // Stages of one tracking frame; the last argument picks the graph (0 fast, 1 reference).
 void BM_StageBackbone(benchmark::State& state) {

@@ -149,6 +149,15 @@ FlowTrackPP::FlowTrackPP(const FlowTrackOptions& options, PersonDetector* confir
       window_(HanningWindow(score_size_)),
       appearance_(options.appearance) {}
 
+cv::Mat FlowTrackPP::GreyIfUsed(const cv::Mat& bgr) const {
+  // Only DIS flow reads the grey frames; plain NanoTrack (the default) skips the conversion.
+  cv::Mat gray;
+  if (options_.flow_guided_search || options_.flow_frames > 0) {
+    cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  }
+  return gray;
+}
+
 cv::Rect2d FlowTrackPP::box() const {
   return {centre_px_.x - 0.5 * size_px_.width, centre_px_.y - 0.5 * size_px_.height, size_px_.width,
           size_px_.height};
@@ -188,8 +197,7 @@ void FlowTrackPP::Init(const cv::Mat& bgr, const cv::Rect2d& box_px) {
   appearance_.Reset(target_descriptor_, ComputeColourSignature(bgr, box_px), 0);
   distractors_.clear();
   memory_.clear();
-  cv::Mat gray;
-  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  const cv::Mat gray = GreyIfUsed(bgr);
   frame_index_ = 0;
   last_distractor_frame_ = -1000;
   last_near_distractor_frame_ = -1000;
@@ -441,8 +449,7 @@ cv::Point2d FlowTrackPP::PredictMotion(const cv::Mat& gray) {
 }
 
 TrackResult FlowTrackPP::TrackNormal(const cv::Mat& bgr) {
-  cv::Mat gray;
-  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  const cv::Mat gray = GreyIfUsed(bgr);
   // The search (and its cosine window) centres on where the target's own pixels moved (or, with
   // no previous frame, a constant-velocity guess), so that when two people cross, the one that
   // carries on the target's motion is favoured.

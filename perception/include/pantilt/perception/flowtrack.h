@@ -166,6 +166,7 @@ class FlowTrackPP final {
   };
 
   double ContextSide() const;
+  cv::Mat GreyIfUsed(const cv::Mat& bgr) const;  // empty when no DIS flow runs
   Candidate Choose(const cv::Mat& bgr, const HeadOutput& head, const cv::Mat& features,
                    const Crop& crop, bool with_window) const;
   // Fills the candidate's descriptor, similarities and S_t.
