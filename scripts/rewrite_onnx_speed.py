@@ -16,7 +16,9 @@ InnerProduct. Three rewrites follow from that:
    goes to the first part only.
 2. Depthwise 3x3 stride-1 convolution whose input is narrower than 18 (the heads' 15 x 15 and
    16 x 16 maps; needs shape inference): pad more columns on the right, so the padded input is at
-   least 18 wide and the padding asymmetric, and Slice the extra output columns off.
+   least 18 wide and the padding asymmetric, and Slice the extra output columns off. A constant
+   2x2 depthwise kernel (v3's head) becomes a 3x3 one first (zero last row and column, one more
+   row and column of padding after the input).
 3. MatMul(A [1, M, K], Reshape(X [1, K, h, w]) -> [1, K, h*w]) (the head's pointwise
    correlation, A from the template): a 1x1 Convolution of X with weight Reshape(A) [M, K, 1, 1],
    whose output [1, M, h, w] has the same elements in the same order.
@@ -60,8 +62,8 @@ class Rewriter:
         self.shapes = {v.name: [d.dim_value for d in v.type.tensor_type.shape.dim]
                        for v in list(inferred.graph.value_info) + list(inferred.graph.output)}
         self.producer = {o: n for n in self.graph.node for o in n.output}
-        self.counts = {"depthwise 5x5 -> 4 x 3x3": 0, "narrow depthwise 3x3 widened": 0,
-                       "MatMul -> 1x1 Conv": 0}
+        self.counts = {"depthwise 5x5 -> 4 x 3x3": 0, "depthwise 2x2 as 3x3": 0,
+                       "narrow depthwise 3x3 widened": 0, "MatMul -> 1x1 Conv": 0}
 
     def fresh(self, base):
         self.serial += 1
@@ -126,12 +128,23 @@ class Rewriter:
 
     def widen_3x3(self, node, w, k, a):
         shape = self.shapes.get(node.input[0])
-        if (k != 3 or any(s != 1 for s in a.get("strides", [1, 1])) or not shape
-                or len(shape) != 4 or shape[3] == 0 or shape[3] >= MIN_FAST_INPUT_WIDTH):
+        pads = list(a.get("pads", [0, 0, 0, 0]))
+        if (any(s != 1 for s in a.get("strides", [1, 1])) or not shape or len(shape) != 4
+                or shape[3] == 0 or shape[3] >= MIN_FAST_INPUT_WIDTH):
+            return None
+        if k == 2 and isinstance(w, np.ndarray):
+            # A 2x2 kernel is the top-left corner of a 3x3 one with one more row and column of
+            # padding after the input.
+            padded = np.zeros((w.shape[0], 1, 3, 3), dtype=w.dtype)
+            padded[:, :, :2, :2] = w
+            node.input[1] = self.constant((node.name or node.output[0]) + "_w3", padded)
+            set_attribute(node, "kernel_shape", [3, 3])
+            pads = [pads[0], pads[1], pads[2] + 1, pads[3] + 1]
+            self.counts["depthwise 2x2 as 3x3"] += 1
+        elif k != 3:
             return None
         # Asymmetric padding makes OpenCV pad the input itself, so the kernel sees the padded
         # width; the extra output columns are sliced off (relative end: any input size).
-        pads = list(a.get("pads", [0, 0, 0, 0]))
         extra = max(1, MIN_FAST_INPUT_WIDTH - (shape[3] + pads[1] + pads[3]))
         set_attribute(node, "pads", [pads[0], pads[1], pads[2], pads[3] + extra])
         out = node.output[0]
