@@ -87,8 +87,10 @@ void TrackRenderedWalk(benchmark::State& state, const FlowTrackOptions& options,
   FlowTrackPP tracker(options);
   tracker.Init(frames[0].bgr, frames[0].people[0].box_px);
   int k = 1;
+  int failed = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(tracker.Track(frames[static_cast<std::size_t>(k)].bgr));
+    const TrackResult r = tracker.Track(frames[static_cast<std::size_t>(k)].bgr);
+    failed += r.state == TrackerState::kFailed ? 1 : 0;
     if (++k > kFrames) {
       state.PauseTiming();
       tracker.Init(frames[0].bgr, frames[0].people[0].box_px);
@@ -96,6 +98,8 @@ void TrackRenderedWalk(benchmark::State& state, const FlowTrackOptions& options,
       state.ResumeTiming();
     }
   }
+  // A failure-state frame costs several tracking frames (BM_FlowTrackFailedFrame).
+  state.counters["failed_frames"] = benchmark::Counter(failed, benchmark::Counter::kAvgIterations);
 }
 
 void BM_FlowTrack(benchmark::State& state) {
