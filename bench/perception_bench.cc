@@ -78,17 +78,19 @@ void BM_Detector(benchmark::State& state) {
 BENCHMARK(BM_Detector)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // One Track() call per iteration on a short pre-rendered walk, looped (the re-Init at the end
-// of the walk is not timed).
-void TrackRenderedWalk(benchmark::State& state, const FlowTrackOptions& options) {
-  cv::setNumThreads(1);
+// of the walk is not timed). `threads` = OpenCV's thread count (the target is one core).
+void TrackRenderedWalk(benchmark::State& state, const FlowTrackOptions& options, int threads = 1) {
+  cv::setNumThreads(threads);
   constexpr int kFrames = 30;
   std::vector<RenderedFrame> frames;
   for (int k = 0; k <= kFrames; ++k) frames.push_back(Frame(k));
   FlowTrackPP tracker(options);
   tracker.Init(frames[0].bgr, frames[0].people[0].box_px);
   int k = 1;
+  int failed = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(tracker.Track(frames[static_cast<std::size_t>(k)].bgr));
+    const TrackResult r = tracker.Track(frames[static_cast<std::size_t>(k)].bgr);
+    failed += r.state == TrackerState::kFailed ? 1 : 0;
     if (++k > kFrames) {
       state.PauseTiming();
       tracker.Init(frames[0].bgr, frames[0].people[0].box_px);
@@ -96,6 +98,8 @@ void TrackRenderedWalk(benchmark::State& state, const FlowTrackOptions& options)
       state.ResumeTiming();
     }
   }
+  // A failure-state frame costs several tracking frames (BM_FlowTrackFailedFrame).
+  state.counters["failed_frames"] = benchmark::Counter(failed, benchmark::Counter::kAvgIterations);
 }
 
 void BM_FlowTrack(benchmark::State& state) {
@@ -131,7 +135,8 @@ BENCHMARK(BM_FlowTrackFailedFrame)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond
 // The named configurations of the dev-set tables (tracker_config.h), one Track() per iteration.
 const std::vector<std::string>& Configs() {
   static const std::vector<std::string> configs = {
-      "plain", "plain,backbone=v2", "plain,backbone=v3", "default", "default,backbone=v1"};
+      "plain", "plain,backbone=v2", "plain,backbone=v3", "default", "default,backbone=v1",
+      "default,graph=reference", "plain,graph=reference"};
   return configs;
 }
 
@@ -140,37 +145,65 @@ void BM_TrackConfig(benchmark::State& state) {
   TrackRenderedWalk(state, ParseTrackerConfig(spec).tracker);
   state.SetLabel(spec);
 }
-BENCHMARK(BM_TrackConfig)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackConfig)->DenseRange(0, 6)->Unit(benchmark::kMillisecond);
 
-// Stages of one tracking frame.
+// The default on every core OpenCV's thread pool may use, against one thread ("CPU" then sums
+// over this thread only; read the wall column).
+void BM_TrackDefaultThreads(benchmark::State& state) {
+  const int threads = state.range(0) == 0 ? cv::getNumberOfCPUs() : 1;
+  TrackRenderedWalk(state, FlowTrackOptions{}, threads);
+  cv::setNumThreads(1);
+  state.SetLabel(std::to_string(threads) + " thread(s)");
+}
+BENCHMARK(BM_TrackDefaultThreads)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Start-up: reading and setting up the backbone and head (one search-crop pass and one head pass
+// included, as OpenCV allocates on the first forward).
+void BM_LoadNets(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const auto graph = static_cast<NanoTrackGraph>(state.range(0));
+  const cv::Mat crop(kInstanceSizePx, kInstanceSizePx, CV_8UC3, cv::Scalar(90, 120, 100));
+  const cv::Mat exemplar(kExemplarSizePx, kExemplarSizePx, CV_8UC3, cv::Scalar(90, 120, 100));
+  for (auto _ : state) {
+    NanoTrackNets nets("", NanoTrackVersion::kV3, graph);
+    const cv::Mat z = nets.Features(exemplar);
+    benchmark::DoNotOptimize(nets.Head(z, nets.Features(crop)).score.data);
+  }
+  state.SetLabel(std::string("v3 ") + ToString(graph));
+}
+BENCHMARK(BM_LoadNets)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+// Stages of one tracking frame; the last argument picks the graph (0 fast, 1 reference).
 void BM_StageBackbone(benchmark::State& state) {
   cv::setNumThreads(1);
   const auto version = static_cast<NanoTrackVersion>(state.range(0));
   const int size = static_cast<int>(state.range(1));
-  NanoTrackNets nets("", version);
+  const auto graph = static_cast<NanoTrackGraph>(state.range(2));
+  NanoTrackNets nets("", version, graph);
   const cv::Mat frame = Frame(0).bgr;
   const cv::Mat crop = CropSquare(frame, {320, 240}, 200, size, cv::Scalar(100, 100, 100));
   nets.Features(crop);
   for (auto _ : state) benchmark::DoNotOptimize(nets.Features(crop));
   state.SetLabel(std::string(ToString(version)) + " " + std::to_string(size) + "x" +
-                 std::to_string(size));
+                 std::to_string(size) + " " + ToString(graph));
 }
 BENCHMARK(BM_StageBackbone)
-    ->ArgsProduct({{0, 1, 2}, {kExemplarSizePx, kInstanceSizePx}})
+    ->ArgsProduct({{0, 1, 2}, {kExemplarSizePx, kInstanceSizePx}, {0, 1}})
     ->Unit(benchmark::kMillisecond);
 
 void BM_StageHead(benchmark::State& state) {
   cv::setNumThreads(1);
   const auto version = static_cast<NanoTrackVersion>(state.range(0));
-  NanoTrackNets nets("", version);
+  const auto graph = static_cast<NanoTrackGraph>(state.range(1));
+  NanoTrackNets nets("", version, graph);
   const cv::Mat frame = Frame(0).bgr;
   const cv::Mat z = nets.Features(CropSquare(frame, {320, 240}, 100, kExemplarSizePx, {}));
   const cv::Mat x = nets.Features(CropSquare(frame, {320, 240}, 200, kInstanceSizePx, {}));
   nets.Head(z, x);
   for (auto _ : state) benchmark::DoNotOptimize(nets.Head(z, x));
-  state.SetLabel(ToString(version));
+  state.SetLabel(std::string(ToString(version)) + " " + ToString(graph));
 }
-BENCHMARK(BM_StageHead)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StageHead)->ArgsProduct({{0, 1, 2}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // DIS (ultrafast) between two 255 x 255 grey crops: once per frame for the flow-guided search,
 // once more per stored frame (K) for the aggregation.

@@ -44,6 +44,7 @@ struct TrackResult {
 // are off (the README says why for each).
 struct FlowTrackOptions {
   NanoTrackVersion backbone = NanoTrackVersion::kV3;
+  NanoTrackGraph graph = NanoTrackGraph::kFast;  // same function as the reference, faster
   std::string model_dir;  // empty: assets/models/nanotrack-<backbone>
 
   // Siamese branch (published NanoTrack settings).
@@ -165,6 +166,7 @@ class FlowTrackPP final {
   };
 
   double ContextSide() const;
+  cv::Mat GreyIfUsed(const cv::Mat& bgr) const;  // empty when no DIS flow runs
   Candidate Choose(const cv::Mat& bgr, const HeadOutput& head, const cv::Mat& features,
                    const Crop& crop, bool with_window) const;
   // Fills the candidate's descriptor, similarities and S_t.
