@@ -267,8 +267,8 @@ std::string Table(const std::vector<Row>& rows, ControlRates& rates,
   }
   md << "\nLost-person time split three ways (share of the finished runs' steps; "
         "sim/README.md, *Lost time and re-acquisition*), and the re-acquisition times over all "
-        "outages of all runs, and the returning boxes the re-acquisition gate refused (far "
-        "from the prediction, poor appearance score):\n\n"
+        "outages of all runs, and the boxes the re-acquisition gate refused (far from the "
+        "prediction, score not above reacquire_min_score):\n\n"
         "| controller | lost | no box, person in view | person out of image | person out of "
         "reach | re-acquisitions | median [s] | p90 [s] | max [s] | missed | refused boxes |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|\n";

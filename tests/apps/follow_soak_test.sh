@@ -62,14 +62,14 @@ echo "follow_soak: shards merge byte-identical, a killed shard resumes, a missin
 # --set reaches every run (the summaries say so), the table and the replay commands carry it, a
 # resumed soak with other overrides reruns, and a wrong key fails before any run, naming it.
 set_soak=(--runs 2 --duration 2 --controllers servo --no-progress --seed 3000)
-"$soak" "${set_soak[@]}" --set controller.lost_target.policy=predict --out "$out/set" \
+"$soak" "${set_soak[@]}" --set controller.lost_target.policy=sweep --out "$out/set" \
   > "$out/set.md" 2>&1 || fail "soak with --set failed: $(cat "$out/set.md")"
-grep -q '^Every run with `--set controller.lost_target.policy=predict`' "$out/set/soak.md" \
+grep -q '^Every run with `--set controller.lost_target.policy=sweep`' "$out/set/soak.md" \
   || fail "soak.md does not name the override: $(head -3 "$out/set/soak.md")"
-grep -q '"lost_policy": 2' "$out/set/runs/seed3000/servo/summary.json" \
-  || fail "the run did not get the predict policy"
+grep -q '"lost_policy": 1' "$out/set/runs/seed3000/servo/summary.json" \
+  || fail "the run did not get the sweep policy (the default is predict)"
 replay="$(grep -m1 -o "replay: \`[^\`]*" "$out/set/soak.md" | sed 's/^replay: `//')"
-case "$replay" in *"--set controller.lost_target.policy=predict --out"*) ;; *) fail "replay lacks --set: $replay" ;; esac
+case "$replay" in *"--set controller.lost_target.policy=sweep --out"*) ;; *) fail "replay lacks --set: $replay" ;; esac
 "$soak" "${set_soak[@]}" --set controller.lost_target.policy=hold --out "$out/set" \
   > /dev/null 2> "$out/set-hold.log" || fail "soak with another --set failed"
 grep -q "2 to run" "$out/set-hold.log" || fail "other overrides did not rerun: $(cat "$out/set-hold.log")"
