@@ -66,16 +66,21 @@ std::string Timeline(const std::vector<VisionFrame>& frames) {
   return out;
 }
 
+// The servo law through the rendered camera, every frame's tracker report kept.
+RunResult RunServoRecordingFrames(const Scenario& s, std::vector<VisionFrame>* frames) {
+  auto c = MakeController("servo", s);
+  RunOptions options;
+  options.vision.on_frame = [frames](const VisionFrame& f) { frames->push_back(f); };
+  return RunClosedLoop(s, *c, options);
+}
+
 // The `pillar` scenario through the rendered camera: the walker passes behind the pillar, the
 // tracker must fail while they are hidden and follow them again once they are back, and the
 // controller must never be handed a box that is not finite.
 TEST(VisionInTheLoop, TrackerFailsBehindThePillarAndRecoversWhenThePersonReappears) {
   const Scenario s = LoadScenario("pillar", {"sensor.model=vision"});
-  auto c = MakeController("servo", s);
-  RunOptions options;
   std::vector<VisionFrame> frames;
-  options.vision.on_frame = [&frames](const VisionFrame& f) { frames.push_back(f); };
-  const RunResult r = RunClosedLoop(s, *c, options);
+  const RunResult r = RunServoRecordingFrames(s, &frames);
   ASSERT_EQ(frames.size(), r.rows.size());
   const std::string timeline = Timeline(frames);
 
@@ -130,11 +135,8 @@ TEST(VisionInTheLoop, TheJumpToALookAlikeIsRefusedAndCounted) {
   const Scenario s = LoadScenario(
       "pillar-turnback", {"sensor.model=vision", "camera.width_px=320", "camera.height_px=240",
                           "camera.fx_px=100", "target.H_px=35", "duration_s=3"});
-  auto c = MakeController("servo", s);
-  RunOptions options;
   std::vector<VisionFrame> frames;
-  options.vision.on_frame = [&frames](const VisionFrame& f) { frames.push_back(f); };
-  const RunResult r = RunClosedLoop(s, *c, options);
+  const RunResult r = RunServoRecordingFrames(s, &frames);
   ASSERT_EQ(frames.size(), r.rows.size());
   const std::string timeline = Timeline(frames);
   // The tracker's jump: a box whose centre lies more than 20 px (of 320) from the one before.
