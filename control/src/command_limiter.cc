@@ -159,14 +159,11 @@ SafeController::SafeController(std::unique_ptr<Controller> inner, const CommandL
   }
 }
 
-// A box after at least one step without one must agree with the prediction (a gate that grows
-// with its uncertainty) or look like the person (score); otherwise it is refused and counted.
-// A far box that looks right restarts the prediction from it.
-// Every box is checked against the prediction, not only the first one after a loss: a tracker
-// that jumps from a covered person to a look-alike keeps reporting a confident track, and its
-// box arrives without any gap (rendered pillar-turnback: FlowTrack++'s S_t is 1.0 on the
-// bystander). A box outside the gate is taken only with a score above reacquire_min_score, and
-// then the prediction restarts from it.
+// A box must agree with the prediction (a gate that grows with its uncertainty), or it is
+// refused and counted. Every box, not only the first after a loss: a tracker that jumps from a
+// covered person to a look-alike keeps reporting a confident track (rendered pillar-turnback:
+// FlowTrack++'s S_t is 1.0 on the bystander). A box outside the gate is taken only with a score
+// above reacquire_min_score, and then the prediction restarts from it.
 bool SafeController::AcceptBox(const Observation& obs) {
   if (!predictor_) return true;
   if (predictor_->prediction().valid) {
