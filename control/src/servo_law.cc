@@ -1,5 +1,7 @@
 #include "pantilt/control/servo_law.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace pantilt::control {
@@ -43,8 +45,25 @@ Command ServoLaw::Compute(const Observation& obs) {
 
   const double omega_r = BaseYawRateRule(obs.alpha_rad, options_.pan_deadband_rad,
                                          options_.pan_to_yaw_gain_per_s);
+  // The base's share of the drift feed-forward: the part that would carry the pan away from its
+  // centre (towards its stop) goes to the base yaw, which has no stop; a drift the pan takes
+  // back towards the centre stays with the pan, the faster axis. Blended over
+  // kDriftShareBlend_rad around the centre, so that the command does not jump there.
+  constexpr double kDriftShareBlend_rad = 0.1;
+  double base_share = 0.0;
+  if (options_.drift_through_base_yaw && !drift_pxps_.isZero(0.0)) {
+    const Eigen::Matrix3d m = options_.model.InteractionMatrix(options_.model.Coefficients(state));
+    const Eigen::Vector3d pan_ff = m.partialPivLu().solve(Eigen::Vector3d(-drift_pxps_));
+    const double outward = pan_ff(1) > 0.0 ? obs.alpha_rad : -obs.alpha_rad;
+    base_share = std::isfinite(outward)
+                     ? std::clamp(0.5 + outward / (2.0 * kDriftShareBlend_rad), 0.0, 1.0)
+                     : 0.0;
+  }
+  const bool through_base = base_share > 0.0 && !drift_pxps_.isZero(0.0);
+  const Eigen::Vector3d pan_drift = through_base ? Eigen::Vector3d((1.0 - base_share) * drift_pxps_)
+                                                 : Eigen::Vector3d(drift_pxps_);
   const auto u = SolveServoLaw(options_.model, state, options_.gains, omega_r,
-                               options_.min_abs_det, Eigen::Vector3d(drift_pxps_));
+                               options_.min_abs_det, pan_drift);
   if (!u) {
     diagnostics_.fallback = true;
     return cmd;
@@ -53,6 +72,16 @@ Command ServoLaw::Compute(const Observation& obs) {
   cmd.omega_r_radps = u->omega_r_radps;
   cmd.omega_alpha_radps = u->omega_alpha_radps;
   cmd.omega_beta_radps = u->omega_beta_radps;
+  if (through_base) {
+    // Linear in the right-hand side: the plain command plus the drift's share, by the base.
+    if (const auto ff = DriftFeedForwardThroughBase(options_.model, state,
+                                                    Eigen::Vector3d(base_share * drift_pxps_),
+                                                    options_.min_abs_det)) {
+      cmd.V_r_mps += ff->V_r_mps;
+      cmd.omega_r_radps += ff->omega_r_radps;
+      cmd.omega_beta_radps += ff->omega_beta_radps;
+    }
+  }
   return cmd;
 }
 

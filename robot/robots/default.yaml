@@ -70,7 +70,8 @@ bus:
   # at 40 Hz, 0.1 s each.
 controller:
   assumed_person_height_m: 1.8
-  servo: {K1: 1, K2: 1, K3: 1, pan_deadband_rad: 0.5235987755982988, pan_to_yaw_gain_per_s: 0.1}
+  servo: {K1: 1, K2: 1, K3: 1, pan_deadband_rad: 0.5235987755982988, pan_to_yaw_gain_per_s: 0.1,
+          drift_through_base_yaw: true}
   saturation: uniform
   # true: a box older than the control step is predicted to now through the encoder and
   # odometry history (the threaded follow_robot delivers every box with its age)

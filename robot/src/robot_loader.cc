@@ -140,6 +140,7 @@ void ReadServo(ConfigSection s, Reader& r) {
   r.Number(s, "K3", PANTILT_FIELD(controller.servo.gains.K3));
   r.Number(s, "pan_deadband_rad", PANTILT_FIELD(controller.servo.pan_deadband_rad));
   r.Number(s, "pan_to_yaw_gain_per_s", PANTILT_FIELD(controller.servo.pan_to_yaw_gain_per_s));
+  r.Flag(s, "drift_through_base_yaw", PANTILT_FIELD(controller.servo.drift_through_base_yaw));
   s.RejectUnknownKeys();
 }
 

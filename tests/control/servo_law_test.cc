@@ -70,6 +70,59 @@ TEST(ServoLaw, PrintedC1AgreesWithTheSolvedSystem) {
   }
 }
 
+// The drift feed-forward through the base: added to the plain command, the forward model's error
+// rates fall by exactly the drift, and the pan rate is the plain law's.
+TEST(ServoLaw, DriftThroughTheBaseCancelsTheDriftWithoutThePan) {
+  auto opt = DefaultOptions();
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> drift(-80.0, 80.0);
+  for (bool lever : {false, true}) {
+    // A pan axis off the robot origin: the base yaw then also translates the camera.
+    if (lever) opt.model.mount.pan_axis_forward_m = 0.12;
+    for (int trial = 0; trial < 200; ++trial) {
+      const auto s = RandomState(rng);
+      const Eigen::Vector3d d(drift(rng), drift(rng), drift(rng));
+      const double omega_r = BaseYawRateRule(s.alpha_rad, M_PI / 6, 0.1);
+      const auto plain = SolveServoLaw(opt.model, s, opt.gains, omega_r, 1e-9);
+      const auto ff = DriftFeedForwardThroughBase(opt.model, s, d, 1e-9);
+      ASSERT_TRUE(plain && ff);
+      EXPECT_EQ(ff->omega_alpha_radps, 0.0);
+      models::RigVelocity<double> total = *plain;
+      total.V_r_mps += ff->V_r_mps;
+      total.omega_r_radps += ff->omega_r_radps;
+      total.omega_beta_radps += ff->omega_beta_radps;
+      const Eigen::Vector3d change =
+          opt.model.ErrorRates(s, total) - opt.model.ErrorRates(s, *plain);
+      EXPECT_LT((change + d).norm(), 1e-7 * (1.0 + d.norm())) << "lever " << lever;
+    }
+  }
+}
+
+// The law itself: with the option the pan rate ignores the drift, without it the pan takes it.
+TEST(ServoLaw, DriftGoesToTheBaseYawOrToThePanAsConfigured) {
+  for (bool through_base : {true, false}) {
+    auto opt = DefaultOptions();
+    opt.drift_through_base_yaw = through_base;
+    ServoLaw plain_law(opt), ff_law(opt);
+    ASSERT_TRUE(ff_law.SetImageDrift({60.0, 0.0, 0.0}));
+    Observation obs;
+    obs.valid = true;
+    obs.u_px = opt.model.camera.cx_px + 30.0;
+    obs.v_px = opt.model.camera.cy_px - 20.0;
+    obs.v2_px = obs.v_px - opt.model.H_px - 10.0;
+    obs.alpha_rad = 0.2;
+    obs.beta_rad = 0.3;
+    const Command a = plain_law.Compute(obs), b = ff_law.Compute(obs);
+    if (through_base) {
+      EXPECT_EQ(b.omega_alpha_radps, a.omega_alpha_radps);
+      EXPECT_LT(b.omega_r_radps, a.omega_r_radps - 0.05);  // d_u > 0: turn right (negative yaw)
+    } else {
+      EXPECT_EQ(b.omega_r_radps, a.omega_r_radps);
+      EXPECT_LT(b.omega_alpha_radps, a.omega_alpha_radps - 0.05);
+    }
+  }
+}
+
 TEST(ServoLaw, BaseYawRuleC4HasADeadbandAroundTheCentre) {
   EXPECT_EQ(BaseYawRateRule(0.5, M_PI / 6, 0.1), 0.0);
   EXPECT_EQ(BaseYawRateRule(-0.5, M_PI / 6, 0.1), 0.0);

@@ -183,6 +183,11 @@ const DriftEstimate& ImageDriftEstimator::Update(double t_s, const DriftInputs& 
   last_inputs_ = in;
   last_t_s_ = t_s;
   Publish(t_s);
+  // No box this step: nothing is fed forward. The drift is what the boxes said about the
+  // person's image motion; without one, the limit layer's lost-target rules (their own
+  // world-frame prediction, or points predicted from it) own the search, and a drift kept from
+  // before the loss would be counted twice on the predicted points.
+  if (!in.valid) estimate_.feedforward_weight = 0.0;
   return estimate_;
 }
 

@@ -66,6 +66,33 @@ std::optional<models::RigVelocity<T>> SolveServoLaw(const models::ImageErrorMode
   return u;
 }
 
+// The drift feed-forward delivered by the base instead of the pan. The image errors see the pan
+// and the base yaw alike (eq11 has omega_alpha + omega_r, plus the mount's yaw lever), so the
+// person's own bearing rate can be cancelled by turning the base: solve
+//   [M_V, M_omega_r (+ lever), M_omega_beta] [dV, d_omega_r, d_omega_beta]^T = -drift
+// and add the result to the plain law's command. The pan is then left to the feedback on e_u:
+// a walker who circles the robot is followed by the base, which has no joint limit, and the
+// feed-forward never carries the pan into its stop sooner than the plain law would. Returns
+// nothing when the system is singular; then apply no correction.
+template <typename T>
+std::optional<models::RigVelocity<T>> DriftFeedForwardThroughBase(
+    const models::ImageErrorModel& model, const models::ImageErrorState<T>& state,
+    const Eigen::Matrix<T, 3, 1>& drift_pxps, double min_abs_det) {
+  const models::InteractionCoefficients<T> k = model.Coefficients(state);
+  Eigen::Matrix<T, 3, 3> m = model.InteractionMatrix(k);
+  if (k.lever) m.col(1) += model.YawLever(k);
+  const T det = m.determinant();
+  using std::abs;
+  if (!(abs(det) >= T(min_abs_det))) return std::nullopt;
+  const Eigen::Matrix<T, 3, 1> x = m.partialPivLu().solve(Eigen::Matrix<T, 3, 1>(-drift_pxps));
+  models::RigVelocity<T> u;
+  u.V_r_mps = x(0);
+  u.omega_r_radps = x(1);
+  u.omega_alpha_radps = T(0);
+  u.omega_beta_radps = x(2);
+  return u;
+}
+
 class ServoLaw final : public Controller {
  public:
   struct Options {
@@ -75,6 +102,9 @@ class ServoLaw final : public Controller {
     double pan_to_yaw_gain_per_s = 0.1;    // c4
     // |det M| below this (px^3 / m) means no usable solution; M scales like f^3 * lambda.
     double min_abs_det = 1e-6;
+    // Where the image drift's feed-forward goes: true, the base yaw (DriftFeedForwardThroughBase,
+    // the pan stays with the feedback); false, the pan (SolveServoLaw's drift argument).
+    bool drift_through_base_yaw = true;
 
     bool IsValid(std::string* error) const;
   };
