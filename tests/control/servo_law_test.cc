@@ -98,27 +98,37 @@ TEST(ServoLaw, DriftThroughTheBaseCancelsTheDriftWithoutThePan) {
   }
 }
 
-// The law itself: with the option the pan rate ignores the drift, without it the pan takes it.
-TEST(ServoLaw, DriftGoesToTheBaseYawOrToThePanAsConfigured) {
+// The law itself. The pan at +0.6 rad (left of centre). A person drifting left in the image
+// (d_u < 0) would carry the pan further left, towards its stop: the base takes that feed-forward
+// (turning left, omega_r > 0) and the pan rate is the plain law's. Drifting right, the pan takes
+// it back towards the centre itself. With the option off the pan takes both.
+TEST(ServoLaw, DriftThatWouldCarryThePanOutwardsGoesToTheBase) {
   for (bool through_base : {true, false}) {
-    auto opt = DefaultOptions();
-    opt.drift_through_base_yaw = through_base;
-    ServoLaw plain_law(opt), ff_law(opt);
-    ASSERT_TRUE(ff_law.SetImageDrift({60.0, 0.0, 0.0}));
-    Observation obs;
-    obs.valid = true;
-    obs.u_px = opt.model.camera.cx_px + 30.0;
-    obs.v_px = opt.model.camera.cy_px - 20.0;
-    obs.v2_px = obs.v_px - opt.model.H_px - 10.0;
-    obs.alpha_rad = 0.2;
-    obs.beta_rad = 0.3;
-    const Command a = plain_law.Compute(obs), b = ff_law.Compute(obs);
-    if (through_base) {
-      EXPECT_EQ(b.omega_alpha_radps, a.omega_alpha_radps);
-      EXPECT_LT(b.omega_r_radps, a.omega_r_radps - 0.05);  // d_u > 0: turn right (negative yaw)
-    } else {
-      EXPECT_EQ(b.omega_r_radps, a.omega_r_radps);
-      EXPECT_LT(b.omega_alpha_radps, a.omega_alpha_radps - 0.05);
+    for (double d_u : {-60.0, 60.0}) {
+      auto opt = DefaultOptions();
+      opt.drift_through_base_yaw = through_base;
+      ServoLaw plain_law(opt), ff_law(opt);
+      ASSERT_TRUE(ff_law.SetImageDrift({d_u, 0.0, 0.0}));
+      Observation obs;
+      obs.valid = true;
+      obs.u_px = opt.model.camera.cx_px + 30.0;
+      obs.v_px = opt.model.camera.cy_px - 20.0;
+      obs.v2_px = obs.v_px - opt.model.H_px - 10.0;
+      obs.alpha_rad = 0.6;
+      obs.beta_rad = 0.3;
+      const Command a = plain_law.Compute(obs), b = ff_law.Compute(obs);
+      SCOPED_TRACE(testing::Message() << "through_base " << through_base << " d_u " << d_u);
+      if (through_base && d_u < 0.0) {
+        EXPECT_EQ(b.omega_alpha_radps, a.omega_alpha_radps);
+        EXPECT_GT(b.omega_r_radps, a.omega_r_radps + 0.05);
+      } else {
+        EXPECT_EQ(b.omega_r_radps, a.omega_r_radps);
+        if (d_u < 0.0) {
+          EXPECT_GT(b.omega_alpha_radps, a.omega_alpha_radps + 0.05);
+        } else {
+          EXPECT_LT(b.omega_alpha_radps, a.omega_alpha_radps - 0.05);
+        }
+      }
     }
   }
 }

@@ -5,6 +5,7 @@
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -389,6 +390,62 @@ TEST(ImageDriftEstimator, RepeatedTimeCorrectsAndBackwardsTimeReinitialises) {
   est.Update(run.t_s[k - 5], run.inputs[k - 5]);  // time went backwards
   EXPECT_TRUE(est.estimate().initialized);
   EXPECT_EQ(est.estimate().drift_pxps, Eigen::Vector3d::Zero());
+}
+
+// A standing person and a camera panning back and forth, boxes 50 ms old (the tracker's
+// latency). Predicted with the rig's rates of now, the camera's own last 50 ms lands in the drift;
+// dated back to the capture time it does not. The image errors come from eq11 itself.
+double DriftRmsUnderLatency(bool date_boxes_by_age) {
+  ImageDriftEstimator::Options o = DefaultOptions();
+  o.date_boxes_by_age = date_boxes_by_age;
+  ImageDriftEstimator filter(o);
+  const double latency_s = 0.05, fine_dt_s = 0.001, control_dt_s = 0.025;
+  const int per_step = static_cast<int>(std::lround(control_dt_s / fine_dt_s));
+  const int lag = static_cast<int>(std::lround(latency_s / fine_dt_s));
+  std::vector<Eigen::Vector3d> e_history;
+  Eigen::Vector3d e(0.0, -20.0, 0.0);
+  double alpha = 0.0;
+  const double beta = 0.3;
+  double sum2 = 0.0;
+  int n = 0;
+  for (int k = 0; k <= 8000; ++k) {
+    const double t = k * fine_dt_s;
+    const double omega_alpha = 1.0 * std::sin(2.0 * M_PI * 1.5 * t);
+    const auto u = Rates(0.0, 0.0, omega_alpha, 0.0);
+    e_history.push_back(e);
+    if (k % per_step == 0 && k >= lag) {
+      const Eigen::Vector3d seen = e_history[k - lag];
+      Observation obs;
+      obs.t_s = t;
+      obs.valid = true;
+      obs.u_px = o.model.camera.cx_px + seen(0);
+      obs.v_px = o.model.camera.cy_px + seen(1);
+      obs.v2_px = obs.v_px - (seen(2) + o.model.H_px);
+      obs.alpha_rad = alpha;
+      obs.beta_rad = beta;
+      obs.alpha_rate_radps = omega_alpha;
+      obs.age_s = latency_s;
+      const DriftEstimate& d = filter.Update(obs);
+      if (t > 2.0) {
+        sum2 += d.drift_pxps.squaredNorm();
+        ++n;
+      }
+    }
+    Eigen::Vector3d rate;
+    EXPECT_TRUE(ExplainedErrorRate(o.model, e, alpha, beta, u, &rate, nullptr));
+    e += fine_dt_s * rate;
+    alpha += fine_dt_s * omega_alpha;
+  }
+  return std::sqrt(sum2 / n);
+}
+
+TEST(ImageDriftEstimator, BoxesDatedBackByTheirAgeKeepTheCamerasOwnMotionOutOfTheDrift) {
+  const double dated = DriftRmsUnderLatency(true);
+  const double undated = DriftRmsUnderLatency(false);
+  std::printf("drift rms of a standing person, 50 ms boxes: %.1f px/s dated, %.1f px/s not\n",
+              dated, undated);
+  EXPECT_LT(dated, 0.2 * undated);
+  EXPECT_LT(dated, 10.0);
 }
 
 TEST(ImageDriftEstimator, InvalidOptionsThrow) {

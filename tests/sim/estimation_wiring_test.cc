@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -90,32 +92,47 @@ TEST(EstimationInTheLoop, DriftFeedForwardCutsTheServoLawsLag) {
   EXPECT_TRUE(std::isfinite(ff.rows.back().diagnostics.drift_pxps[0]));
 }
 
-// Issue 17/18: the feed-forward must never lower the visible fraction against the same
-// controller without it. One short run per scenario class where it used to: paper-circle (the
-// acquisition transient of a person passing 0.3 m from the camera: the drift's random walk
-// lagged the bearing rate reversing and the feed-forward panned into the -2.6 rad limit, visible
-// 0.96 -> 0.86) and indoor (a walker stopping in front of a box that fills the frame: the
-// feed-forward's speed carried the robot on and put the head top out of the image, 1.00 -> 0.11).
-class DriftNeverLowersVisibility
-    : public ::testing::TestWithParam<std::tuple<const char*, const char*, double, double>> {};
+// Issue 18: the feed-forward must never lower the visible fraction against the same controller
+// without it. One run per case where it used to, at the seed and over the part of the run where
+// it lost the person:
+// - paper-circle (servo): the person passes 0.3 m from the camera at the start; the drift lagged
+//   the bearing rate's reversal and the feed-forward panned into the -2.6 rad limit (0.96 -> 0.86).
+// - indoor (all three): a walker stopping in front of a box that fills the frame; the fed-forward
+//   speed carried the robot on and put the head top out of the image (1.00 -> 0.11 before the
+//   switch-off rules; 1.000 -> 0.996 for the servo law with a 1 s margin horizon).
+// - random-walk seed 3, outdoor seed 1, sideways-exit seed 2, pan-limit (servo): the walker
+//   circles the robot and the pan runs into its stop; fed forward through the pan the drift took
+//   it there sooner (0.905 -> 0.873, 0.840 -> 0.829, 0.952 -> 0.948). The base now takes the
+//   share that would carry the pan outwards (ServoLaw::Options::drift_through_base_yaw).
+// The MPC cases are short (solver time); the servo cases run the scenario's whole duration.
+struct DriftCase {
+  const char* scenario;
+  const char* controller;
+  int seed;
+  double duration_s;  // 0: the scenario's own
+  bool expect_switch_off;  // the weight must reach 0 on some step with a box
+};
+
+class DriftNeverLowersVisibility : public ::testing::TestWithParam<DriftCase> {};
 
 TEST_P(DriftNeverLowersVisibility, AgainstTheSameControllerWithout) {
-  const auto [scenario, controller, duration_s, allowed_loss] = GetParam();
-  const std::string duration = "duration_s=" + std::to_string(duration_s);
-  const Scenario plain_s = LoadScenario(scenario, {duration});
-  const Scenario ff_s =
-      LoadScenario(scenario, {duration, "controller.estimation.drift_feedforward=true"});
-  auto plain_c = MakeController(controller, plain_s, kUntimed);
-  auto ff_c = MakeController(controller, ff_s, kUntimed);
+  const DriftCase c = GetParam();
+  std::vector<std::string> overrides{"seed=" + std::to_string(c.seed)};
+  if (c.duration_s > 0.0) overrides.push_back("duration_s=" + std::to_string(c.duration_s));
+  const Scenario plain_s = LoadScenario(c.scenario, overrides);
+  overrides.push_back("controller.estimation.drift_feedforward=true");
+  const Scenario ff_s = LoadScenario(c.scenario, overrides);
+  auto plain_c = MakeController(c.controller, plain_s, kUntimed);
+  auto ff_c = MakeController(c.controller, ff_s, kUntimed);
   const RunResult plain = RunClosedLoop(plain_s, *plain_c, RunOptions{});
   const RunResult ff = RunClosedLoop(ff_s, *ff_c, RunOptions{});
-  std::printf("%s / %s: visible %.3f -> %.3f, rms e_u %.1f -> %.1f px, e_h %.1f -> %.1f px\n",
-              scenario, controller, plain.metrics.visible_fraction, ff.metrics.visible_fraction,
-              plain.metrics.rms_e_u_px, ff.metrics.rms_e_u_px, plain.metrics.rms_e_h_px,
-              ff.metrics.rms_e_h_px);
-  EXPECT_GE(ff.metrics.visible_fraction, plain.metrics.visible_fraction - allowed_loss);
+  std::printf("%s / %s / seed %d: visible %.3f -> %.3f, rms e_u %.1f -> %.1f px, e_h %.1f -> %.1f px\n",
+              c.scenario, c.controller, c.seed, plain.metrics.visible_fraction,
+              ff.metrics.visible_fraction, plain.metrics.rms_e_u_px, ff.metrics.rms_e_u_px,
+              plain.metrics.rms_e_h_px, ff.metrics.rms_e_h_px);
+  EXPECT_GE(ff.metrics.visible_fraction, plain.metrics.visible_fraction);
   EXPECT_EQ(ff.metrics.limit_violations, 0);
-  // The feed-forward was used, and switched itself off at some point of these runs.
+  // The feed-forward was used (and, where asked, switched itself off on some step with a box).
   double max_weight = 0.0, min_weight_valid = 1.0;
   for (const auto& row : ff.rows) {
     const double w = row.diagnostics.drift_weight;
@@ -124,16 +141,29 @@ TEST_P(DriftNeverLowersVisibility, AgainstTheSameControllerWithout) {
     if (row.valid) min_weight_valid = std::min(min_weight_valid, w);
   }
   EXPECT_EQ(max_weight, 1.0);
-  EXPECT_EQ(min_weight_valid, 0.0);
+  if (c.expect_switch_off) {
+    EXPECT_EQ(min_weight_valid, 0.0);
+  }
 }
 
-INSTANTIATE_TEST_SUITE_P(Sim, DriftNeverLowersVisibility,
-                         ::testing::Values(std::make_tuple("paper-circle", "servo", 8.0, 0.0),
-                                           // NOT the target: this seed still loses 0.15 (the
-                                           // person leaves the image later in the run);
-                                           // before the three rules it lost 0.7 (never found
-                                           // again after 4.3 s). control/estimation/README.md.
-                                           std::make_tuple("indoor", "servo", 10.0, 0.2)));
+INSTANTIATE_TEST_SUITE_P(
+    Sim, DriftNeverLowersVisibility,
+    ::testing::Values(DriftCase{"paper-circle", "servo", 1, 8.0, true},
+                      DriftCase{"indoor", "servo", 1, 10.0, true},
+                      DriftCase{"random-walk", "servo", 3, 0.0, false},
+                      DriftCase{"outdoor", "servo", 1, 0.0, false},
+                      DriftCase{"sideways-exit", "servo", 2, 0.0, false},
+                      DriftCase{"pan-limit", "servo", 1, 0.0, false},
+                      DriftCase{"indoor", "mpc-ipopt", 1, 10.0, true},
+                      DriftCase{"indoor", "mpc-ceres", 1, 10.0, true}),
+    [](const ::testing::TestParamInfo<DriftCase>& info) {
+      std::string name = std::string(info.param.scenario) + "_" + info.param.controller + "_seed" +
+                         std::to_string(info.param.seed);
+      for (char& ch : name) {
+        if (ch == '-') ch = '_';
+      }
+      return name;
+    });
 
 }  // namespace
 }  // namespace pantilt::sim

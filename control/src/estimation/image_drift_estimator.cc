@@ -124,6 +124,7 @@ bool ImageDriftEstimator::Options::IsValid(std::string* error) const {
   if (!std::isfinite(feedforward_max_size_ratio)) {
     return fail("feedforward_max_size_ratio must be finite");
   }
+  if (!PositiveFinite(input_history_s)) return fail("input_history_s must be > 0");
   return true;
 }
 
@@ -148,8 +149,55 @@ void ImageDriftEstimator::Reset() {
   estimate_ = DriftEstimate{};
 }
 
+namespace {
+
+// The rig inputs at t_s, linear between the history's neighbours (the oldest or newest outside).
+DriftInputs InputsAt(const std::deque<std::pair<double, DriftInputs>>& history, double t_s) {
+  if (t_s <= history.front().first) return history.front().second;
+  for (std::size_t k = 1; k < history.size(); ++k) {
+    const auto& [t1, b] = history[k];
+    if (t_s > t1) continue;
+    const auto& [t0, a] = history[k - 1];
+    const double s = t1 > t0 ? (t_s - t0) / (t1 - t0) : 1.0;
+    auto mix = [s](double x, double y) { return x + s * (y - x); };
+    DriftInputs in = b;
+    in.alpha_rad = mix(a.alpha_rad, b.alpha_rad);
+    in.beta_rad = mix(a.beta_rad, b.beta_rad);
+    in.rates.V_r_mps = mix(a.rates.V_r_mps, b.rates.V_r_mps);
+    in.rates.omega_r_radps = mix(a.rates.omega_r_radps, b.rates.omega_r_radps);
+    in.rates.omega_alpha_radps = mix(a.rates.omega_alpha_radps, b.rates.omega_alpha_radps);
+    in.rates.omega_beta_radps = mix(a.rates.omega_beta_radps, b.rates.omega_beta_radps);
+    return in;
+  }
+  return history.back().second;
+}
+
+}  // namespace
+
 const DriftEstimate& ImageDriftEstimator::Update(const Observation& observation) {
-  return Update(observation.t_s, DriftInputsFrom(observation, options_.model));
+  const DriftInputs now = DriftInputsFrom(observation, options_.model);
+  const double t_s = observation.t_s;
+  if (!options_.date_boxes_by_age || !std::isfinite(t_s)) return Update(t_s, now);
+  // A new run (time went back) or a gap: the history is not this rig's recent motion.
+  if (!history_.empty() && !(t_s > history_.back().first &&
+                             t_s - history_.back().first <= options_.max_step_s)) {
+    history_.clear();
+    last_filter_t_s_ = -std::numeric_limits<double>::infinity();
+  }
+  history_.emplace_back(t_s, now);
+  while (history_.size() > 2 && history_.front().first < t_s - options_.input_history_s) {
+    history_.pop_front();
+  }
+  if (now.valid && std::isfinite(observation.age_s) && observation.age_s >= 0.0) {
+    last_age_s_ = std::min(observation.age_s, options_.input_history_s);
+  }
+  // Capture times are monotone; a box older than the last one seen only corrects.
+  const double capture_t_s = std::max(t_s - last_age_s_, last_filter_t_s_);
+  DriftInputs at_capture = InputsAt(history_, capture_t_s);
+  at_capture.valid = now.valid;
+  at_capture.e_px = now.e_px;
+  last_filter_t_s_ = capture_t_s;
+  return Update(capture_t_s, at_capture);
 }
 
 const DriftEstimate& ImageDriftEstimator::Update(double t_s, const DriftInputs& in) {

@@ -72,8 +72,8 @@ std::optional<models::RigVelocity<T>> SolveServoLaw(const models::ImageErrorMode
 //   [M_V, M_omega_r (+ lever), M_omega_beta] [dV, d_omega_r, d_omega_beta]^T = -drift
 // and add the result to the plain law's command. The pan is then left to the feedback on e_u:
 // a walker who circles the robot is followed by the base, which has no joint limit, and the
-// feed-forward never carries the pan into its stop sooner than the plain law would. Returns
-// nothing when the system is singular; then apply no correction.
+// feed-forward never carries the pan towards its stop. Returns nothing when the system is
+// singular; then apply no correction.
 template <typename T>
 std::optional<models::RigVelocity<T>> DriftFeedForwardThroughBase(
     const models::ImageErrorModel& model, const models::ImageErrorState<T>& state,
@@ -102,8 +102,10 @@ class ServoLaw final : public Controller {
     double pan_to_yaw_gain_per_s = 0.1;    // c4
     // |det M| below this (px^3 / m) means no usable solution; M scales like f^3 * lambda.
     double min_abs_det = 1e-6;
-    // Where the image drift's feed-forward goes: true, the base yaw (DriftFeedForwardThroughBase,
-    // the pan stays with the feedback); false, the pan (SolveServoLaw's drift argument).
+    // Where the image drift's feed-forward goes. true: the share that would carry the pan away
+    // from its centre goes to the base yaw (DriftFeedForwardThroughBase), the rest to the pan
+    // (blended over 0.1 rad around the centre; ServoLaw::Compute); false: all to the pan
+    // (SolveServoLaw's drift argument), as before.
     bool drift_through_base_yaw = true;
 
     bool IsValid(std::string* error) const;

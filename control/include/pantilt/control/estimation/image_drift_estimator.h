@@ -6,7 +6,10 @@
 // d constant over its horizon (offset-free MPC). See README.md in this folder.
 #pragma once
 
+#include <deque>
+#include <limits>
 #include <optional>
+#include <utility>
 #include <string>
 
 #include <Eigen/Core>
@@ -50,8 +53,9 @@ struct DriftEstimate {
   double nis_ratio = 1.0;  // short-term mean NIS over the long-term (noise-level) mean
   bool consistent = false; // nis_ratio below the chi-square bound of its window
   double process_noise_scale = 1.0;  // the drift's process noise variance is scaled by this
-  // How much of the drift a controller should feed forward, in [0, 1]: 0 until initialised and
-  // while inconsistent, ramping to 1 over feedforward_ramp_s once consistent.
+  // How much of the drift a controller should feed forward, in [0, 1]: 0 until initialised, on a
+  // step without a box, and while inconsistent, ramping to 1 over feedforward_ramp_s once
+  // consistent.
   double feedforward_weight = 0.0;
   // The parts of that weight: consistency ramp, image-margin cap, acquisition rule.
   double consistency_weight = 0.0;
@@ -96,12 +100,21 @@ class ImageDriftEstimator final {
     // Image margin: fed forward, a drift that has stopped being true (a walker who stops) moves
     // each tracked point at -d until the filter notices. The weight is capped so that this
     // motion over this horizon (the filter's lag to a stop) keeps the centre and the head top
-    // inside the image: w <= margin_px / (|rate_pxps| * horizon). <= 0 disables the cap.
-    double feedforward_margin_horizon_s = 1.0;
+    // inside the image: w <= margin_px / (|rate_pxps| * horizon). <= 0 disables the cap. 1.5 s:
+    // the filter's ~0.5 s lag to a stop, the base's 0.8 s stop from 0.8 m/s at 1 m/s^2, and the
+    // tilt's and pan's own catch-up (1 s let indoor's head top out for 0.13 s, README).
+    double feedforward_margin_horizon_s = 1.5;
     // Acquisition: no feed-forward while the box's half height is off the target H by more than
     // this factor either way (the controller's own transient changes the geometry faster than
     // the drift's random walk follows). <= 1 disables the rule.
     double feedforward_max_size_ratio = 1.5;
+    // Date every box back by its age (Observation::age_s, the tracker's latency): the filter runs
+    // at the capture times, with the encoder and odometry rates of that moment (interpolated from
+    // the last input_history_s). Otherwise a box 50 ms old is predicted with the rig's rates of
+    // now, the camera's own motion of the last 50 ms lands in the drift, and the drift fed
+    // forward feeds that motion back (indoor/outdoor: a tilt limit cycle, README).
+    bool date_boxes_by_age = true;
+    double input_history_s = 0.5;
 
     bool IsValid(std::string* error) const;
   };
@@ -110,7 +123,9 @@ class ImageDriftEstimator final {
   explicit ImageDriftEstimator(const Options& options);
 
   // One control step: predict from the previous step with its measured rates, then correct
-  // with this step's box if valid. Call once per Observation, in time order.
+  // with this step's box if valid. Call once per Observation, in time order. With
+  // date_boxes_by_age the filter's time is the box's capture time (t_s - age_s; the last box's
+  // age on steps without one), and its rates are the history's at that time.
   const DriftEstimate& Update(const Observation& observation);
   const DriftEstimate& Update(double t_s, const DriftInputs& inputs);
   void Reset();
@@ -147,6 +162,10 @@ class ImageDriftEstimator final {
   double consistent_since_s_ = 0.0;
   double process_noise_scale_ = 1.0;
   DriftEstimate estimate_;
+  // Measured rig inputs of the last input_history_s, for dating boxes back (time, inputs).
+  std::deque<std::pair<double, DriftInputs>> history_;
+  double last_age_s_ = 0.0;
+  double last_filter_t_s_ = -std::numeric_limits<double>::infinity();
 };
 
 // The image-margin cap of Options::feedforward_margin_horizon_s for the filtered errors `e_px` and
