@@ -149,6 +149,7 @@ void ReadEstimation(ConfigSection s, RobotConfig* config, Reader& r) {
   r.Flag(s, "drift_feedforward", PANTILT_FIELD(controller.drift_feedforward));
   r.Flag(s, "height", PANTILT_FIELD(controller.estimate_height));
   r.Flag(s, "smooth_path", PANTILT_FIELD(controller.height.smooth_path));
+  r.Flag(s, "drift_date_boxes_by_age", PANTILT_FIELD(controller.drift.date_boxes_by_age));
   // One noise figure for both estimators; its default is the height estimator's.
   r.Number(s, "pixel_std_px", PANTILT_FIELD(controller.height.pixel_std_px));
   r.Custom(s, "pixel_std_px", PANTILT_FIELD(controller.drift.measurement_std_px),
