@@ -1,5 +1,8 @@
 // The MPC in the simulator's closed loop, against the reference law on the same scenarios.
+#include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdio>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -68,20 +71,60 @@ TEST_P(MpcBackends, SameArgumentsGiveTheSameRun) {
   EXPECT_EQ(ta.str(), tb.str());
 }
 
-// Issue 15 reported Ipopt with the drift feed-forward keeping the person in view 30 % of the
-// time on outdoor against 100 % without; on this code (untimed, seeds 1-3, 60 s) it keeps
-// them in view throughout. Guards that: the feed-forward must not lose the person on the
-// noisy outdoor walk, nor track much worse than without it.
-TEST_P(MpcBackends, DriftFeedForwardKeepsThePersonInViewOutdoors) {
-  const Scenario plain_s = LoadScenario("outdoor", {"duration_s=10"});
-  const Scenario ff_s = LoadScenario(
-      "outdoor", {"duration_s=10", "controller.estimation.drift_feedforward=true"});
-  const Metrics plain = RunMetrics(plain_s, GetParam());
-  const Metrics ff = RunMetrics(ff_s, GetParam());
-  EXPECT_EQ(ff.visible_fraction, 1.0);
-  EXPECT_EQ(ff.limit_violations, 0);
-  EXPECT_LT(ff.rms_e_u_px, 2.0 * plain.rms_e_u_px + 2.0);
-  EXPECT_LT(ff.rms_e_h_px, 2.0 * plain.rms_e_h_px + 2.0);
+// Issue 15 item 7: Ipopt with the drift feed-forward on outdoor. The reported 30 % visible did
+// not reproduce (untimed seeds 1-3, timed seed 5 with a 1.5 m person and height estimation: 100 %
+// visible), but the feed-forward tracked worse than without it, and the mechanism was the
+// tracker's 50 ms latency: the drift filter predicted each box with the rig's rates of now, so
+// the camera's own motion of the last 50 ms landed in the drift (d_v swinging up to 200 px/s),
+// and the drift fed forward moved the camera again. The filter now dates each box back by its
+// age. Guards: the drift the MPC is given stays smooth, and tracking is no worse than without.
+struct OutdoorDriftRun {
+  Metrics metrics;
+  double drift_v_std_pxps = 0.0;  // spread of the drift's v component after the first 2 s
+};
+
+OutdoorDriftRun RunOutdoor(const std::string& controller, const std::vector<std::string>& extra) {
+  std::vector<std::string> overrides{"duration_s=10"};
+  overrides.insert(overrides.end(), extra.begin(), extra.end());
+  const Scenario s = LoadScenario("outdoor", overrides);
+  auto c = MakeController(controller, s, kUntimed);
+  const RunResult r = RunClosedLoop(s, *c, RunOptions{});
+  double sum = 0.0, sum2 = 0.0;
+  int n = 0;
+  for (const auto& row : r.rows) {
+    const double d = row.diagnostics.drift_pxps[1];
+    if (row.t_s < 2.0 || !std::isfinite(d)) continue;
+    sum += d;
+    sum2 += d * d;
+    ++n;
+  }
+  OutdoorDriftRun out{r.metrics, 0.0};
+  if (n > 0) out.drift_v_std_pxps = std::sqrt(std::max(0.0, sum2 / n - (sum / n) * (sum / n)));
+  return out;
+}
+
+TEST_P(MpcBackends, DriftFeedForwardOutdoorsIsSmoothAndTracksNoWorse) {
+  const OutdoorDriftRun plain = RunOutdoor(GetParam(), {});
+  const OutdoorDriftRun ff = RunOutdoor(GetParam(), {"controller.estimation.drift_feedforward=true"});
+  std::printf("%s outdoor 10 s: rms e_u %.2f -> %.2f px, e_h %.2f -> %.2f px, drift_v std %.1f px/s\n",
+              GetParam(), plain.metrics.rms_e_u_px, ff.metrics.rms_e_u_px,
+              plain.metrics.rms_e_h_px, ff.metrics.rms_e_h_px, ff.drift_v_std_pxps);
+  EXPECT_EQ(ff.metrics.visible_fraction, 1.0);
+  EXPECT_EQ(ff.metrics.limit_violations, 0);
+  EXPECT_LE(ff.metrics.rms_e_u_px, plain.metrics.rms_e_u_px);
+  EXPECT_LE(ff.metrics.rms_e_h_px, plain.metrics.rms_e_h_px);
+  EXPECT_LT(ff.drift_v_std_pxps, 15.0);
+}
+
+// The mechanism itself: the same Ipopt run with boxes not dated back has a drift that swings
+// with the camera's own motion (std 37.7 px/s against 6.3 px/s, max 200 against 31 px/s).
+TEST(MpcDriftLatency, UndatedBoxesPutTheCamerasMotionIntoIpoptsDrift) {
+  const std::vector<std::string> ff{"controller.estimation.drift_feedforward=true"};
+  std::vector<std::string> undated = ff;
+  undated.push_back("controller.estimation.drift_date_boxes_by_age=false");
+  const OutdoorDriftRun dated_run = RunOutdoor("mpc-ipopt", ff);
+  const OutdoorDriftRun undated_run = RunOutdoor("mpc-ipopt", undated);
+  EXPECT_GT(undated_run.drift_v_std_pxps, 3.0 * dated_run.drift_v_std_pxps);
 }
 
 INSTANTIATE_TEST_SUITE_P(Sim, MpcBackends, ::testing::Values("mpc-ipopt", "mpc-ceres"));
