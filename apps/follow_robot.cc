@@ -555,7 +555,8 @@ int Run(const Args& args) {
                                                  : nlohmann::ordered_json(args.variant_file)},
       {"version", apps::VersionText()},  // which build drove the robot
       {"steps", pipeline.rows().size()}, {"control_hz", config.control_hz},
-      {"latency_compensation", config.controller.latency_compensation},
+      {"latency_compensation", robot::ToString(config.controller.latency_compensation)},
+      {"latency_compensated", robot::CompensatesLatency(config.controller, choice.name)},
       {"stopped_by_signal", g_stop.load()}, {"final_stop_sent", final_stop_sent},
       {"overruns", figures["control"]["overruns"]}, {"dry_run", args.dry_run},
       {"failed_commands", failures.commands}, {"failed_torque_changes", failures.torque_changes}};

@@ -72,9 +72,11 @@ controller:
   assumed_person_height_m: 1.8
   servo: {K1: 1, K2: 1, K3: 1, pan_deadband_rad: 0.5235987755982988, pan_to_yaw_gain_per_s: 0.1}
   saturation: uniform
-  # true: a box older than the control step is predicted to now through the encoder and
-  # odometry history (the threaded follow_robot delivers every box with its age)
-  latency_compensation: false
+  # off | mpc | on: which controllers get a box older than the control step predicted to now
+  # through the encoder and odometry history (the threaded follow_robot delivers every box with
+  # its age). mpc: the MPC plans from its initial state and needs it; the reference law stays
+  # the paper's (robot/README.md)
+  latency_compensation: mpc
   lost_target: {policy: predict, sweep_rate_radps: 0.3, image_margin_px: 0, search_timeout_s: 3,
                 reacquire_gate_chi2: 13.8, reacquire_min_score: 1}
   estimation: {drift_feedforward: false, height: false, smooth_path: true, pixel_std_px: 2,
@@ -87,7 +89,7 @@ mpc:
   solver: ipopt
   # deadline_s follows the control rate unless set: 0.8 of the period, 20 ms at 40 Hz.
   max_iterations: 5
-  ceres_max_iterations: 4
+  ceres_max_iterations: 8
   tolerance: 1.0e-4
   hessian: gauss_newton
   warm_start: true

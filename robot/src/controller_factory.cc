@@ -42,8 +42,8 @@ std::unique_ptr<control::Controller> WithEstimators(std::unique_ptr<control::Con
 }
 
 std::unique_ptr<control::Controller> WithLatencyCompensation(
-    std::unique_ptr<control::Controller> inner, const RobotConfig& c) {
-  if (!c.controller.latency_compensation) return inner;
+    std::unique_ptr<control::Controller> inner, const RobotConfig& c, const std::string& name) {
+  if (!CompensatesLatency(c.controller, name)) return inner;
   return std::make_unique<control::LatencyCompensatingController>(
       std::move(inner), control::LatencyCompensatingController::Options{ControllerModelFor(c)});
 }
@@ -74,7 +74,7 @@ std::unique_ptr<control::Controller> MakeController(const std::string& name,
                                                         c.camera, &predictor);
   // Inside the estimators (they date a box back by its latency themselves and see it as
   // captured), around the limit layer (its lost-target and margin rules see the box predicted).
-  return WithEstimators(WithLatencyCompensation(std::move(safe), c), c);
+  return WithEstimators(WithLatencyCompensation(std::move(safe), c, name), c);
 }
 
 }  // namespace pantilt::robot

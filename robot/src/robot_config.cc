@@ -310,4 +310,22 @@ const char* ToString(JointMode mode) {
   return mode == JointMode::kVelocity ? "velocity" : "position";
 }
 
+const char* ToString(LatencyCompensation mode) {
+  switch (mode) {
+    case LatencyCompensation::kOff: return "off";
+    case LatencyCompensation::kMpc: return "mpc";
+    case LatencyCompensation::kOn: return "on";
+  }
+  return "unknown";
+}
+
+bool CompensatesLatency(const ControllerSpec& spec, const std::string& controller_name) {
+  switch (spec.latency_compensation) {
+    case LatencyCompensation::kOff: return false;
+    case LatencyCompensation::kOn: return true;
+    case LatencyCompensation::kMpc: return controller_name.rfind("mpc", 0) == 0;
+  }
+  return false;
+}
+
 }  // namespace pantilt::robot

@@ -181,7 +181,13 @@ void ReadController(ConfigSection s, RobotConfig* config, Reader& r) {
                ? control::SaturationMode::kUniform
                : control::SaturationMode::kPerAxis;
   });
-  r.Flag(s, "latency_compensation", PANTILT_FIELD(controller.latency_compensation));
+  r.Custom(s, "latency_compensation", PANTILT_FIELD(controller.latency_compensation), [&] {
+    const std::string now = ToString(config->controller.latency_compensation);
+    // true / false: the flag this key was before the mpc default, kept for existing files.
+    const std::string v = s.Choice("latency_compensation", now, {"off", "mpc", "on", "false", "true"});
+    if (v == "mpc") return LatencyCompensation::kMpc;
+    return v == "on" || v == "true" ? LatencyCompensation::kOn : LatencyCompensation::kOff;
+  });
   ReadEstimation(s.Section("estimation"), config, r);
   ReadLostTarget(s.Section("lost_target"), config, r);
   s.RejectUnknownKeys();

@@ -8,6 +8,7 @@
 
 #include "pantilt/sim/closed_loop.h"
 #include "pantilt/sim/controller_factory.h"
+#include "pantilt/sim/scenario_generator.h"
 #include "pantilt/sim/scenario_loader.h"
 #include "pantilt/sim/simulator.h"
 
@@ -61,6 +62,50 @@ TEST(LatencyCompensation, ReducesTheMpcTrackingErrorUnderAFixedLatency) {
   EXPECT_LT(on.rms_e_u_px, 0.7 * off.rms_e_u_px);
   EXPECT_LT(on.rms_e_v_px, 0.5 * off.rms_e_v_px);
   EXPECT_LT(on.rms_e_h_px, off.rms_e_h_px);
+}
+
+// The soak's seed 220: boxes 0.094 s old, a walker circling the robot. Planning from the stale
+// state, Ipopt's tilt oscillates and the head top leaves the image about once a second; the
+// default (latency_compensation: mpc) plans from the box predicted to now.
+TEST(LatencyCompensation, TheDefaultKeepsIpoptsTiltCalmUnderTheSoaksLatency) {
+  Scenario s = GenerateScenario(220);
+  s.duration_s = 6.0;
+  ASSERT_GT(s.sensor.latency_s, 0.09);
+  ASSERT_TRUE(robot::CompensatesLatency(s.controller, "mpc-ipopt"));
+  RunOptions o;
+  o.seed = s.seed;  // as the soak runs it
+  const Metrics on =
+      RunClosedLoop(s, *MakeController("mpc-ipopt", s, robot::Timing::kUntimed), o).metrics;
+  s.controller.latency_compensation = robot::LatencyCompensation::kOff;
+  const Metrics off =
+      RunClosedLoop(s, *MakeController("mpc-ipopt", s, robot::Timing::kUntimed), o).metrics;
+  EXPECT_EQ(on.out_of_image_steps, 0);
+  EXPECT_LT(on.rms_e_v_px, 5.0);
+  EXPECT_GT(off.out_of_image_steps, 10);  // what the default is there for
+  EXPECT_GT(off.rms_e_v_px, 20.0);
+}
+
+TEST(LatencyCompensation, ByDefaultTheMpcIsCompensatedAndTheReferenceLawIsNot) {
+  const auto mode = [](const std::string& value) {
+    return LoadScenario("static", {"controller.latency_compensation=" + value}).controller;
+  };
+  const robot::ControllerSpec by_default = LoadScenario("static", {}).controller;
+  EXPECT_FALSE(robot::CompensatesLatency(by_default, "servo"));
+  for (const char* mpc : {"mpc", "mpc-ipopt", "mpc-ceres"}) {
+    EXPECT_TRUE(robot::CompensatesLatency(by_default, mpc)) << mpc;
+    EXPECT_FALSE(robot::CompensatesLatency(mode("off"), mpc)) << mpc;
+    EXPECT_FALSE(robot::CompensatesLatency(mode("false"), mpc)) << mpc;
+  }
+  EXPECT_TRUE(robot::CompensatesLatency(mode("on"), "servo"));
+  EXPECT_TRUE(robot::CompensatesLatency(mode("true"), "servo"));
+  EXPECT_FALSE(robot::CompensatesLatency(mode("mpc"), "servo"));
+  try {
+    mode("sometimes");
+    FAIL() << "accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("controller.latency_compensation"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(PerceptionPipeline, ANegativeRateFailsAtItsKey) {

@@ -1,5 +1,6 @@
 // The MPC in the simulator's closed loop, against the reference law on the same scenarios.
 #include <cctype>
+#include <cstdint>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -8,6 +9,7 @@
 
 #include "pantilt/sim/closed_loop.h"
 #include "pantilt/sim/controller_factory.h"
+#include "pantilt/sim/scenario_generator.h"
 #include "pantilt/sim/scenario_loader.h"
 
 namespace pantilt::sim {
@@ -16,9 +18,11 @@ namespace {
 // Wall-clock deadlines would make results machine-dependent; iteration limits bound the solves.
 constexpr robot::Timing kUntimed = robot::Timing::kUntimed;
 
-Metrics RunMetrics(const Scenario& s, const std::string& controller) {
+Metrics RunMetrics(const Scenario& s, const std::string& controller, std::uint64_t seed = 1) {
   auto c = MakeController(controller, s, kUntimed);
-  return RunClosedLoop(s, *c, RunOptions{}).metrics;
+  RunOptions o;
+  o.seed = seed;
+  return RunClosedLoop(s, *c, o).metrics;
 }
 
 class MpcBackends : public ::testing::TestWithParam<const char*> {};
@@ -85,6 +89,22 @@ TEST_P(MpcBackends, DriftFeedForwardKeepsThePersonInViewOutdoors) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Sim, MpcBackends, ::testing::Values("mpc-ipopt", "mpc-ceres"));
+
+// The soak's seed 162: a 1.93 m walker comes straight at the robot, which drives to meet them,
+// and ends 0.7 m away with the head 60 degrees up. Keeping the head in view takes the tilt up at
+// 0.4 rad/s while the base reverses; four Levenberg-Marquardt steps per period left Ceres's
+// plan short of that (head lost over the top at 2.3 s, visible 23 % of 10 s), eight keep it.
+TEST(MpcCeres, KeepsATallWalkerComingStraightAtTheRobotInView) {
+  Scenario s = GenerateScenario(162);
+  s.duration_s = 6.0;
+  ASSERT_GT(s.person.body.height_m, 1.9);
+  const Metrics m = RunMetrics(s, "mpc-ceres", s.seed);
+  EXPECT_EQ(m.out_of_image_steps, 0);
+  EXPECT_GT(m.visible_fraction, 0.9);
+  s.controller.mpc.solver.ceres_max_iterations = 4;
+  // The old default loses them.
+  EXPECT_LT(RunMetrics(s, "mpc-ceres", s.seed).visible_fraction, 0.6);
+}
 
 TEST(MpcConfig, KeysReachTheControllerAndBadOnesNameTheirLine) {
   const Scenario s = LoadScenario("static", {"mpc.horizon=10", "mpc.weights.q_e_u_per_px2=0.5",

@@ -44,6 +44,14 @@ struct CameraDistortion {
 
 enum class JointMode { kVelocity, kPosition };
 
+// Which controllers get latency compensation (control::LatencyCompensatingController): a box
+// older than the control step predicted to now through the encoder and odometry history.
+// kMpc, the default: the MPC plans from its initial state, and a stale one makes its plans
+// overshoot (200-seed soak: Ipopt's person out of image 0.28 % -> 0.08 %; seed 220 RMS e_v
+// 68.6 -> 1.5 px), while the reference law gains little or loses (README, latency table) and
+// stays the paper's.
+enum class LatencyCompensation { kOff, kMpc, kOn };
+
 // One pan or tilt joint: its servo on the bus and its motion (limits in min/max_position, rad;
 // rate and acceleration limits; command resolution; encoder resolution; lag and dead time).
 struct JointSpec : models::MotorModel::Options {
@@ -112,10 +120,7 @@ struct ControllerSpec {
   // accelerations, joint ranges and the period come from the joints and the control rate.
   control::CommandLimits limits;
   control::mpc::MpcControllerOptions mpc;
-  // Latency compensation: a box older than the control step (Observation::age_s) is predicted
-  // to now through the encoder and odometry history (control::LatencyCompensatingController).
-  // Off by default, so the reference law stays the paper's.
-  bool latency_compensation = false;
+  LatencyCompensation latency_compensation = LatencyCompensation::kMpc;
   // Online estimation (off by default, so the reference law stays the paper's).
   bool drift_feedforward = false;
   bool estimate_height = false;
@@ -164,5 +169,8 @@ drivers::DynamixelBase::Options BaseOptionsFor(const RobotConfig& config);
 drivers::BaseGeometry GeometryFor(const RobotConfig& config);
 
 const char* ToString(JointMode mode);
+const char* ToString(LatencyCompensation mode);
+// Whether the controller of this name (controller_factory.h) runs latency-compensated.
+bool CompensatesLatency(const ControllerSpec& spec, const std::string& controller_name);
 
 }  // namespace pantilt::robot

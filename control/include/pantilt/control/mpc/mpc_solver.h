@@ -56,8 +56,10 @@ struct MpcSolverOptions {
   // Ceres: a few Levenberg-Marquardt steps per control period, warm started, converge over
   // successive periods (real-time-iteration style); on the harness 4 steps give the same
   // closed-loop cost as 10 or 50 within 1 %, 2 steps 50 % more. Active input bounds make full
-  // convergence take 20-50 steps.
-  int ceres_max_iterations = 4;
+  // convergence take 20-50 steps. 8, not 4: on a fast transient (a tall walker coming at the
+  // robot, soak seed 162) four steps a period left the plan too far behind and lost the head
+  // over the top; 200-seed soak, person out of image 0.43 % -> 0.05 % (README, Soak).
+  int ceres_max_iterations = 8;
   double tolerance = 1e-4;  // Ipopt tol (cost is O(100)); Ceres function tolerance
   // Ipopt only: Lagrangian Hessian with the dynamics' curvature (kExact: central differences
   // of the Jet Jacobian) or without it (kGaussNewton: the cost's constant Hessian).
