@@ -1,6 +1,0 @@
-# mpc-ipopt with latency compensation: each box predicted from its capture to now through the
-# encoder and odometry history (controller.latency_compensation, robot/README.md).
-controller: mpc-ipopt
-label: mpc-ipopt+comp
-set:
-  controller.latency_compensation: true
