@@ -230,6 +230,7 @@ ParameterList MpcController::Parameters() const {
           {"joint_slack_l2_per_rad2", w.joint_slack_l2_per_rad2},
           {"fov_margin_u_px", p.fov_margin_u_px},
           {"fov_margin_v_px", p.fov_margin_v_px},
+          {"speed_increments_priced", p.speed_increments == SpeedIncrements::kPriced ? 1.0 : 0.0},
           {"deadline_s",
            EffectiveDeadline_s(options_.solver, options_.problem.limits.control_period_s)},
           {"cold_start_deadline_s",

@@ -78,8 +78,9 @@ void MultipleShootingNlp::Bounds(double* x_l, double* x_u, double* g_l, double* 
   }
   for (int k = 1; k < N(); ++k) {
     for (int j = 0; j < kNu; ++j) {
-      g_l[row] = -ocp_.max_increment()(j);
-      g_u[row++] = ocp_.max_increment()(j);
+      const double limit = std::min(ocp_.max_increment()(j), kInf);  // inf: no row bound
+      g_l[row] = -limit;
+      g_u[row++] = limit;
     }
   }
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace pantilt::control::mpc {
@@ -44,6 +45,9 @@ Ocp::Ocp(const MpcProblem& problem) : problem_(Checked(problem)) {
       w.s_omega_beta_per_radps2;
   max_rate_ = MaxRates(problem_.limits);
   max_increment_ = MaxAccels(problem_.limits) * problem_.dt_s;
+  if (problem_.speed_increments == SpeedIncrements::kPriced) {
+    max_increment_(0) = std::numeric_limits<double>::infinity();  // s_V prices them instead
+  }
 
   const auto& cam = problem_.model.camera;
   const double mu = problem_.fov_margin_u_px;

@@ -84,6 +84,10 @@ mpc:
   dt_s: 0.05
   fov_margin_u_px: 20
   fov_margin_v_px: 10
+  # hard: the plan's speed increments inside the horizon are hard rows (accel * dt_s); priced:
+  # only s_V prices them (with a larger s_V, e.g. 30), so the warm-started Ipopt solves converge
+  # under noise (control/include/pantilt/control/mpc/README.md). The first input is hard in both.
+  speed_increments: hard
   solver: ipopt
   # deadline_s follows the control rate unless set: 0.8 of the period, 20 ms at 40 Hz.
   max_iterations: 5

@@ -221,6 +221,13 @@ void ReadMpc(ConfigSection s, RobotConfig* config, Reader& r) {
   r.Number(s, "dt_s", PANTILT_FIELD(controller.mpc.problem.dt_s));
   r.Number(s, "fov_margin_u_px", PANTILT_FIELD(controller.mpc.problem.fov_margin_u_px));
   r.Number(s, "fov_margin_v_px", PANTILT_FIELD(controller.mpc.problem.fov_margin_v_px));
+  r.Custom(s, "speed_increments", PANTILT_FIELD(controller.mpc.problem.speed_increments), [&] {
+    const bool priced = m.problem.speed_increments == mpc::SpeedIncrements::kPriced;
+    return s.Choice("speed_increments", priced ? "priced" : "hard", {"hard", "priced"}) ==
+                   "priced"
+               ? mpc::SpeedIncrements::kPriced
+               : mpc::SpeedIncrements::kHard;
+  });
   ReadMpcWeights(s.Section("weights"), r);
   r.Custom(s, "solver", PANTILT_FIELD(controller.mpc.solver.backend), [&] {
     const bool ipopt = m.solver.backend == mpc::MpcBackend::kIpopt;

@@ -50,6 +50,15 @@ struct MpcWeights {
   double joint_slack_l2_per_rad2 = 1e4;
 };
 
+// How the plan's speed increments inside the horizon (k >= 1) are held to the base's
+// acceleration. kHard: |V_k - V_{k-1}| <= accel * dt_s, a hard row per stage. kPriced: no row,
+// only the increment price s_V (raise it, e.g. 30 per (m/s)^2, so that the plan stays near the
+// limit). The first input keeps its hard box in both (FirstInputBounds): only it is applied.
+// Why kPriced exists: with kHard the speed plan is bang-bang on most stages and each noisy x0
+// moves where it stops accelerating, so a dozen rows change activity every period and the
+// warm-started interior point caps at 5 iterations in 60-75 % of noisy solves (README, mpc).
+enum class SpeedIncrements { kHard, kPriced };
+
 struct MpcProblem {
   models::ImageErrorModel model;
   int horizon = 20;        // N stages
@@ -60,6 +69,7 @@ struct MpcProblem {
   CommandLimits limits;
   double fov_margin_u_px = 20.0;  // centre column keeps this far from the left/right borders
   double fov_margin_v_px = 10.0;  // centre row and head top keep this far from top/bottom
+  SpeedIncrements speed_increments = SpeedIncrements::kHard;
 
   bool IsValid(std::string* error) const;
 };

@@ -8,7 +8,8 @@
 //   minimise  sum_{k=1..N} |x_k|^2_{Q_k} + sum_{k=0..N-1} (|u_k|^2_R + |u_k - u_{k-1}|^2_S)
 //             + sum_{k=1..N} sum_i w_i (l1_i v_ik + l2_i v_ik^2)
 //   subject to x_{k+1} = F(x_k, u_k) (RK4, zero-order hold, drift added to the error rates)
-//              |u_k| <= max_rate;  |u_k - u_{k-1}| <= max_increment for k >= 1;
+//              |u_k| <= max_rate;  |u_k - u_{k-1}| <= max_increment for k >= 1 (the speed
+//              axis's is infinite with SpeedIncrements::kPriced: priced by S alone);
 //              u_0 in FirstInputBounds(u_{-1}) (rate box within one control period's accel)
 //   where     v_ik = max(0, c_i x_k - upper_i, lower_i - c_i x_k) (soft constraint i violated)
 //   Q_k = Q for k < N and terminal_scale * Q at k = N; u_{-1} = the last applied command;
@@ -62,7 +63,8 @@ class Ocp {
 
   // Hard limits.
   const InputVec& max_rate() const { return max_rate_; }
-  const InputVec& max_increment() const { return max_increment_; }  // per stage, k >= 1
+  // per stage, k >= 1; +inf on the speed axis with SpeedIncrements::kPriced
+  const InputVec& max_increment() const { return max_increment_; }
   void FirstInputBounds(const InputVec& last_u, InputVec* lower, InputVec* upper) const;
 
   // Soft constraints, the same on every state x_1..x_N.
