@@ -166,6 +166,42 @@ TEST(MultipleShootingNlp, ColdStartIsDynamicallyConsistent) {
   for (int r = 0; r < kNx * nlp.N(); ++r) EXPECT_NEAR(g[r], 0.0, 1e-9);
 }
 
+// SpeedIncrements::kPriced removes exactly the in-horizon speed increment rows' bounds: the
+// first input's box (variable bounds), the other axes' increments, the dynamics and the soft
+// rows are those of kHard.
+TEST(MultipleShootingNlp, PricedSpeedIncrementsUnboundOnlyTheSpeedRows) {
+  std::mt19937 rng(23);
+  const MpcInput in = RandomInput(&rng);
+  MpcProblem hard_p = SmallProblem(6), priced_p = SmallProblem(6);
+  priced_p.speed_increments = SpeedIncrements::kPriced;
+  MultipleShootingNlp hard(hard_p, HessianMode::kGaussNewton);
+  MultipleShootingNlp priced(priced_p, HessianMode::kGaussNewton);
+  hard.SetInput(in);
+  priced.SetInput(in);
+  const int n = hard.num_variables(), m = hard.num_constraints();
+  ASSERT_EQ(priced.num_constraints(), m);
+  std::vector<double> hxl(n), hxu(n), hgl(m), hgu(m), pxl(n), pxu(n), pgl(m), pgu(m);
+  hard.Bounds(hxl.data(), hxu.data(), hgl.data(), hgu.data());
+  priced.Bounds(pxl.data(), pxu.data(), pgl.data(), pgu.data());
+  EXPECT_EQ(hxl, pxl);
+  EXPECT_EQ(hxu, pxu);
+  const int first_increment_row = kNx * hard.N() + 2 * kNs * hard.N();
+  int unbounded = 0;
+  for (int r = 0; r < m; ++r) {
+    const bool speed_row = r >= first_increment_row && (r - first_increment_row) % kNu == 0;
+    if (speed_row) {
+      EXPECT_LT(hgu[r], 1.0) << "row " << r;  // a finite limit in kHard (accel * dt)
+      EXPECT_LE(pgl[r], -1e19) << "row " << r;
+      EXPECT_GE(pgu[r], 1e19) << "row " << r;
+      ++unbounded;
+    } else {
+      EXPECT_EQ(hgl[r], pgl[r]) << "row " << r;
+      EXPECT_EQ(hgu[r], pgu[r]) << "row " << r;
+    }
+  }
+  EXPECT_EQ(unbounded, hard.N() - 1);
+}
+
 TEST(ShiftBlocks, MovesBlendsAndHoldsTheLastBlock) {
   // Three blocks of two values: block k holds (10k, 10k + 1).
   const std::vector<double> previous = {0, 1, 10, 11, 20, 21};

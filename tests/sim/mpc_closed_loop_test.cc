@@ -86,6 +86,29 @@ TEST_P(MpcBackends, DriftFeedForwardKeepsThePersonInViewOutdoors) {
 
 INSTANTIATE_TEST_SUITE_P(Sim, MpcBackends, ::testing::Values("mpc-ipopt", "mpc-ceres"));
 
+// Issue 15 item 3: on indoor's box noise the warm-started Ipopt hits its 5-iteration cap in most
+// solves while the plan's speed increments are hard rows (bang-bang speed plans whose switching
+// stage moves with every noisy x0); priced by s_V instead (apps/examples/
+// mpc-ipopt-converging.yaml's settings) the solves converge. Both runs have the same latency
+// compensation and exact Hessian, so only the increment rows differ.
+TEST(MpcIpopt, PricedSpeedIncrementsConvergeUnderBoxNoise) {
+  const std::vector<std::string> common = {"duration_s=10", "controller.latency_compensation=true",
+                                           "mpc.hessian=exact", "mpc.weights.s_V_per_mps2=30"};
+  std::vector<std::string> hard = common, priced = common;
+  hard.push_back("mpc.speed_increments=hard");
+  priced.push_back("mpc.speed_increments=priced");
+  const Metrics h = RunMetrics(LoadScenario("indoor", hard), "mpc-ipopt");
+  const Metrics p = RunMetrics(LoadScenario("indoor", priced), "mpc-ipopt");
+  ASSERT_GT(p.solves, 300);
+  // 10 s: 6.8 % (the acquisition's first second caps more often); over the 20 s the README's
+  // table uses, 5.3 %; hard: 45-60 %.
+  EXPECT_LT(p.capped_fraction, 0.10);
+  EXPECT_GT(h.capped_fraction, 0.3);
+  EXPECT_EQ(p.visible_fraction, 1.0);
+  EXPECT_EQ(p.limit_violations, 0);
+  EXPECT_LT(p.rms_e_v_px, h.rms_e_v_px + 1.0);
+}
+
 TEST(MpcConfig, KeysReachTheControllerAndBadOnesNameTheirLine) {
   const Scenario s = LoadScenario("static", {"mpc.horizon=10", "mpc.weights.q_e_u_per_px2=0.5",
                                              "mpc.solver=ceres"});
