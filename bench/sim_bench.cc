@@ -110,11 +110,19 @@ class CpuTimedController final : public control::Controller {
 // The Ipopt MPC in closed loop on a shipped scenario (20 s, seed 1, untimed, so the solves are
 // those of `follow_sim --duration 20 --set mpc.horizon=N`): the CPU time of the controller
 // calls that solved, and the iteration and capped figures of the run.
-void BM_IpoptScenario(benchmark::State& state, const char* scenario, const char* hessian) {
+// `converging`: apps/examples/mpc-ipopt-converging.yaml's settings (priced speed increments,
+// s_V 30, latency compensation; the hessian argument is exact there).
+void BM_IpoptScenario(benchmark::State& state, const char* scenario, const char* hessian,
+                      bool converging = false) {
   const int horizon = static_cast<int>(state.range(0));
-  const sim::Scenario s = sim::LoadScenario(
-      scenario, {"duration_s=20", "mpc.horizon=" + std::to_string(horizon),
-                 std::string("mpc.hessian=") + hessian});
+  std::vector<std::string> overrides = {"duration_s=20", "mpc.horizon=" + std::to_string(horizon),
+                                        std::string("mpc.hessian=") + hessian};
+  if (converging) {
+    overrides.insert(overrides.end(),
+                     {"controller.latency_compensation=true", "mpc.speed_increments=priced",
+                      "mpc.weights.s_V_per_mps2=30"});
+  }
+  const sim::Scenario s = sim::LoadScenario(scenario, overrides);
   std::vector<double> cpu_ms;
   sim::Metrics m;
   for (auto _ : state) {
@@ -141,6 +149,13 @@ PANTILT_IPOPT_SCENARIO(paper_circle_exact, "paper-circle", "exact");
 PANTILT_IPOPT_SCENARIO(pan_limit_exact, "pan-limit", "exact");
 PANTILT_IPOPT_SCENARIO(indoor_exact, "indoor", "exact");
 PANTILT_IPOPT_SCENARIO(outdoor_exact, "outdoor", "exact");
+#define PANTILT_IPOPT_CONVERGING(name, scenario)                                      \
+  BENCHMARK_CAPTURE(BM_IpoptScenario, name, scenario, "exact", true)                  \
+      ->Arg(10)->Arg(20)->Arg(40)->Iterations(1)->Unit(benchmark::kMillisecond)
+PANTILT_IPOPT_CONVERGING(paper_circle_converging, "paper-circle");
+PANTILT_IPOPT_CONVERGING(pan_limit_converging, "pan-limit");
+PANTILT_IPOPT_CONVERGING(indoor_converging, "indoor");
+PANTILT_IPOPT_CONVERGING(outdoor_converging, "outdoor");
 
 }  // namespace
 

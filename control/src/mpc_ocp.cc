@@ -135,7 +135,8 @@ const std::vector<BackendDifference>& BackendDifferences() {
        "same optimum while no soft constraint is violated; with one violated Ceres's plan "
        "violates it further: measured cost +5.3 %, violation 0.175 vs 0.134 "
        "(agreement_test: ActiveSoftConstraintWithL1IsWhereCeresDiffers)"},
-      {"increments |u_k - u_{k-1}| <= max_increment for k >= 1",
+      {"increments |u_k - u_{k-1}| <= max_increment for k >= 1 (the speed axis's is infinite "
+       "with SpeedIncrements::kPriced, so both backends then price it by S alone)",
        "hard linear constraint rows",
        "penalty CeresIncrementExcessL2 * excess^2 beyond max_increment",
        "same optimum while no increment limit binds; when one binds Ceres exceeds it: "
