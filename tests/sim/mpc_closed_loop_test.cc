@@ -124,6 +124,13 @@ TEST(MpcConfig, KeysReachTheControllerAndBadOnesNameTheirLine) {
   EXPECT_TRUE(found_horizon);
   EXPECT_THROW(LoadScenario("static", {"mpc.weights.q_e_u=1"}), ConfigError);
   EXPECT_THROW(LoadScenario("static", {"mpc.horizon=0"}), ConfigError);
+  EXPECT_THROW(LoadScenario("static", {"mpc.speed_increments=soft"}), ConfigError);
+  auto priced = MakeController("mpc", LoadScenario("static", {"mpc.speed_increments=priced"}));
+  int priced_found = 0;
+  for (const auto& [k, v] : priced->Parameters()) {
+    if (k == "speed_increments_priced") priced_found += v == 1.0 ? 1 : -1;
+  }
+  EXPECT_EQ(priced_found, 1);
 }
 
 // The MPC's timing against the control period (control's rules), named at their keys.
