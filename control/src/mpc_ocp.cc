@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace pantilt::control::mpc {
@@ -44,6 +45,9 @@ Ocp::Ocp(const MpcProblem& problem) : problem_(Checked(problem)) {
       w.s_omega_beta_per_radps2;
   max_rate_ = MaxRates(problem_.limits);
   max_increment_ = MaxAccels(problem_.limits) * problem_.dt_s;
+  if (problem_.speed_increments == SpeedIncrements::kPriced) {
+    max_increment_(0) = std::numeric_limits<double>::infinity();  // s_V prices them instead
+  }
 
   const auto& cam = problem_.model.camera;
   const double mu = problem_.fov_margin_u_px;
@@ -131,7 +135,8 @@ const std::vector<BackendDifference>& BackendDifferences() {
        "same optimum while no soft constraint is violated; with one violated Ceres's plan "
        "violates it further: measured cost +5.3 %, violation 0.175 vs 0.134 "
        "(agreement_test: ActiveSoftConstraintWithL1IsWhereCeresDiffers)"},
-      {"increments |u_k - u_{k-1}| <= max_increment for k >= 1",
+      {"increments |u_k - u_{k-1}| <= max_increment for k >= 1 (the speed axis's is infinite "
+       "with SpeedIncrements::kPriced, so both backends then price it by S alone)",
        "hard linear constraint rows",
        "penalty CeresIncrementExcessL2 * excess^2 beyond max_increment",
        "same optimum while no increment limit binds; when one binds Ceres exceeds it: "

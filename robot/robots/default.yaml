@@ -73,9 +73,11 @@ controller:
   servo: {K1: 1, K2: 1, K3: 1, pan_deadband_rad: 0.5235987755982988, pan_to_yaw_gain_per_s: 0.1,
           drift_through_base_yaw: true}
   saturation: uniform
-  # true: a box older than the control step is predicted to now through the encoder and
-  # odometry history (the threaded follow_robot delivers every box with its age)
-  latency_compensation: false
+  # off | mpc | on: which controllers get a box older than the control step predicted to now
+  # through the encoder and odometry history (the threaded follow_robot delivers every box with
+  # its age). mpc: the MPC plans from its initial state and needs it; the reference law stays
+  # the paper's (robot/README.md)
+  latency_compensation: mpc
   lost_target: {policy: predict, sweep_rate_radps: 0.3, image_margin_px: 0, search_timeout_s: 3,
                 reacquire_gate_chi2: 13.8, reacquire_min_score: 1}
   estimation: {drift_feedforward: false, height: false, smooth_path: true, pixel_std_px: 2,
@@ -85,10 +87,14 @@ mpc:
   dt_s: 0.05
   fov_margin_u_px: 20
   fov_margin_v_px: 10
+  # hard: the plan's speed increments inside the horizon are hard rows (accel * dt_s); priced:
+  # only s_V prices them (with a larger s_V, e.g. 30), so the warm-started Ipopt solves converge
+  # under noise (control/include/pantilt/control/mpc/README.md). The first input is hard in both.
+  speed_increments: hard
   solver: ipopt
   # deadline_s follows the control rate unless set: 0.8 of the period, 20 ms at 40 Hz.
   max_iterations: 5
-  ceres_max_iterations: 4
+  ceres_max_iterations: 8
   tolerance: 1.0e-4
   hessian: gauss_newton
   warm_start: true

@@ -183,7 +183,13 @@ void ReadController(ConfigSection s, RobotConfig* config, Reader& r) {
                ? control::SaturationMode::kUniform
                : control::SaturationMode::kPerAxis;
   });
-  r.Flag(s, "latency_compensation", PANTILT_FIELD(controller.latency_compensation));
+  r.Custom(s, "latency_compensation", PANTILT_FIELD(controller.latency_compensation), [&] {
+    const std::string now = ToString(config->controller.latency_compensation);
+    // true / false: the flag this key was before the mpc default, kept for existing files.
+    const std::string v = s.Choice("latency_compensation", now, {"off", "mpc", "on", "false", "true"});
+    if (v == "mpc") return LatencyCompensation::kMpc;
+    return v == "on" || v == "true" ? LatencyCompensation::kOn : LatencyCompensation::kOff;
+  });
   ReadEstimation(s.Section("estimation"), config, r);
   ReadLostTarget(s.Section("lost_target"), config, r);
   s.RejectUnknownKeys();
@@ -223,6 +229,13 @@ void ReadMpc(ConfigSection s, RobotConfig* config, Reader& r) {
   r.Number(s, "dt_s", PANTILT_FIELD(controller.mpc.problem.dt_s));
   r.Number(s, "fov_margin_u_px", PANTILT_FIELD(controller.mpc.problem.fov_margin_u_px));
   r.Number(s, "fov_margin_v_px", PANTILT_FIELD(controller.mpc.problem.fov_margin_v_px));
+  r.Custom(s, "speed_increments", PANTILT_FIELD(controller.mpc.problem.speed_increments), [&] {
+    const bool priced = m.problem.speed_increments == mpc::SpeedIncrements::kPriced;
+    return s.Choice("speed_increments", priced ? "priced" : "hard", {"hard", "priced"}) ==
+                   "priced"
+               ? mpc::SpeedIncrements::kPriced
+               : mpc::SpeedIncrements::kHard;
+  });
   ReadMpcWeights(s.Section("weights"), r);
   r.Custom(s, "solver", PANTILT_FIELD(controller.mpc.solver.backend), [&] {
     const bool ipopt = m.solver.backend == mpc::MpcBackend::kIpopt;
