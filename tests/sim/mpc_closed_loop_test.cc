@@ -121,9 +121,12 @@ TEST_P(MpcBackends, DriftFeedForwardOutdoorsIsSmoothAndTracksNoWorse) {
 }
 
 // The mechanism itself: the same Ipopt run with boxes not dated back has a drift that swings
-// with the camera's own motion (std 37.7 px/s against 6.3 px/s, max 200 against 31 px/s).
+// with the camera's own motion (std 37.7 px/s against 6.3 px/s, max 200 against 31 px/s). With
+// the MPC's latency compensation (main's default since) the MPC's loop is calmer and the
+// undated drift's std is 9.0 px/s: the mechanism is shown with the compensation off.
 TEST(MpcDriftLatency, UndatedBoxesPutTheCamerasMotionIntoIpoptsDrift) {
-  const std::vector<std::string> ff{"controller.estimation.drift_feedforward=true"};
+  const std::vector<std::string> ff{"controller.estimation.drift_feedforward=true",
+                                    "controller.latency_compensation=off"};
   std::vector<std::string> undated = ff;
   undated.push_back("controller.estimation.drift_date_boxes_by_age=false");
   const OutdoorDriftRun dated_run = RunOutdoor("mpc-ipopt", ff);
