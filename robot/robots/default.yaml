@@ -70,7 +70,8 @@ bus:
   # at 40 Hz, 0.1 s each.
 controller:
   assumed_person_height_m: 1.8
-  servo: {K1: 1, K2: 1, K3: 1, pan_deadband_rad: 0.5235987755982988, pan_to_yaw_gain_per_s: 0.1}
+  servo: {K1: 1, K2: 1, K3: 1, pan_deadband_rad: 0.5235987755982988, pan_to_yaw_gain_per_s: 0.1,
+          drift_through_base_yaw: true}
   saturation: uniform
   # off | mpc | on: which controllers get a box older than the control step predicted to now
   # through the encoder and odometry history (the threaded follow_robot delivers every box with
@@ -80,7 +81,7 @@ controller:
   lost_target: {policy: predict, sweep_rate_radps: 0.3, image_margin_px: 0, search_timeout_s: 3,
                 reacquire_gate_chi2: 13.8, reacquire_min_score: 1}
   estimation: {drift_feedforward: false, height: false, smooth_path: true, pixel_std_px: 2,
-               height_prior_m: 1.7, height_prior_std_m: 0.3}
+               height_prior_m: 1.7, height_prior_std_m: 0.3, drift_date_boxes_by_age: true}
 mpc:
   horizon: 20
   dt_s: 0.05
