@@ -59,7 +59,7 @@ Command ServoLaw::Compute(const Observation& obs) {
                      ? std::clamp(0.5 + outward / (2.0 * kDriftShareBlend_rad), 0.0, 1.0)
                      : 0.0;
   }
-  const bool through_base = base_share > 0.0 && !drift_pxps_.isZero(0.0);
+  const bool through_base = base_share > 0.0;  // > 0 only for a non-zero drift
   const Eigen::Vector3d pan_drift = through_base ? Eigen::Vector3d((1.0 - base_share) * drift_pxps_)
                                                  : Eigen::Vector3d(drift_pxps_);
   const auto u = SolveServoLaw(options_.model, state, options_.gains, omega_r,
