@@ -49,6 +49,7 @@ class MpcTnlp final : public Ipopt::TNLP {
       std::vector<double> tmp(x_.size());
       nlp_.ShiftVariables(x_.data(), tmp.data(), stages);
       x_ = tmp;
+      nlp_.Resimulate(x_.data());
       nlp_.ShiftVariables(z_l_.data(), tmp.data(), stages);
       z_l_ = tmp;
       nlp_.ShiftVariables(z_u_.data(), tmp.data(), stages);

@@ -298,6 +298,24 @@ void MultipleShootingNlp::ColdStart(double* x) const {
   }
 }
 
+void MultipleShootingNlp::Resimulate(double* x) const {
+  InputVec lo0, hi0;
+  ocp_.FirstInputBounds(input_.last_u, &lo0, &hi0);
+  const InputVec& rate = ocp_.max_rate();
+  StateVec xs = input_.x0;
+  for (int k = 0; k < N(); ++k) {
+    Eigen::Map<InputVec> u(x + U(k));
+    const InputVec lo = k == 0 ? lo0 : InputVec(-rate);
+    const InputVec hi = k == 0 ? hi0 : rate;
+    u = u.cwiseMax(lo).cwiseMin(hi);
+    xs = ocp_.Step(xs, u, input_.image_drift_pxps);
+    Eigen::Map<StateVec>(x + X(k + 1)) = xs;
+    for (int i = 0; i < kNs; ++i) {
+      x[S(k + 1) + i] = std::max(x[S(k + 1) + i], ocp_.soft()[i].Violation(xs));
+    }
+  }
+}
+
 void MultipleShootingNlp::ShiftVariables(const double* previous, double* shifted,
                                          double stages) const {
   ShiftBlocks(previous, shifted, 0, kStride, N(), stages);

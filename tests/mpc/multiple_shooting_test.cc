@@ -166,6 +166,57 @@ TEST(MultipleShootingNlp, ColdStartIsDynamicallyConsistent) {
   for (int r = 0; r < kNx * nlp.N(); ++r) EXPECT_NEAR(g[r], 0.0, 1e-9);
 }
 
+// The warm start: a plan shifted from the previous x0 violates the dynamics at the new x0 and its
+// first input may lie outside the box that moved with the last command; Resimulate makes it a
+// start that satisfies every equality and every variable bound, keeping the inputs that were
+// already feasible.
+TEST(MultipleShootingNlp, ResimulatedShiftSatisfiesDynamicsAndBounds) {
+  std::mt19937 rng(29);
+  MultipleShootingNlp nlp(SmallProblem(8), HessianMode::kGaussNewton);
+  MpcInput before = RandomInput(&rng);
+  nlp.SetInput(before);
+  std::vector<double> previous = RandomPoint(nlp, &rng);
+  MpcInput now = before;
+  now.x0(0) += 8.0;  // the next box, a few px away from the prediction
+  now.x0(1) -= 5.0;
+  now.last_u(0) = previous[MultipleShootingNlp::U(1)] - 0.3;  // the old u_1 outside the new box
+  nlp.SetInput(now);
+  std::vector<double> x(previous.size());
+  nlp.ShiftVariables(previous.data(), x.data(), 1.0);
+  const int n = nlp.num_variables(), m = nlp.num_constraints();
+  std::vector<double> xl(n), xu(n), gl(m), gu(m), g(m);
+  nlp.Bounds(xl.data(), xu.data(), gl.data(), gu.data());
+  nlp.Constraints(x.data(), g.data());
+  double residual_before = 0.0;
+  for (int r = 0; r < kNx * nlp.N(); ++r) {
+    residual_before = std::max(residual_before, std::abs(g[r]));
+  }
+  ASSERT_GT(residual_before, 1.0);  // the case is worth testing
+  ASSERT_GT(x[MultipleShootingNlp::U(0)], xu[MultipleShootingNlp::U(0)]);
+  const std::vector<double> shifted = x;
+
+  nlp.Resimulate(x.data());
+  nlp.Constraints(x.data(), g.data());
+  for (int r = 0; r < kNx * nlp.N(); ++r) EXPECT_NEAR(g[r], 0.0, 1e-9) << "row " << r;
+  for (int i = 0; i < n; ++i) {
+    EXPECT_GE(x[i], xl[i]) << "variable " << i;
+    EXPECT_LE(x[i], xu[i]) << "variable " << i;
+  }
+  // Soft rows c x - s <= upper and c x + s >= lower hold with the raised slacks.
+  for (int r = kNx * nlp.N(); r < kNx * nlp.N() + 2 * kNs * nlp.N(); ++r) {
+    EXPECT_GE(g[r], gl[r] - 1e-9) << "row " << r;
+    EXPECT_LE(g[r], gu[r] + 1e-9) << "row " << r;
+  }
+  for (int k = 1; k < nlp.N(); ++k) {  // feasible inputs are kept as they were
+    for (int j = 0; j < kNu; ++j) {
+      const int i = MultipleShootingNlp::U(k) + j;
+      if (shifted[i] >= xl[i] && shifted[i] <= xu[i]) {
+        EXPECT_EQ(x[i], shifted[i]) << i;
+      }
+    }
+  }
+}
+
 // SpeedIncrements::kPriced removes exactly the in-horizon speed increment rows' bounds: the
 // first input's box (variable bounds), the other axes' increments, the dynamics and the soft
 // rows are those of kHard.
