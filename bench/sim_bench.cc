@@ -111,7 +111,7 @@ class CpuTimedController final : public control::Controller {
 // those of `follow_sim --duration 20 --set mpc.horizon=N`): the CPU time of the controller
 // calls that solved, and the iteration and capped figures of the run.
 // `converging`: apps/examples/mpc-ipopt-converging.yaml's settings (priced speed increments,
-// s_V 30, latency compensation; the hessian argument is exact there).
+// s_V 30, the warm start re-simulated, latency compensation; the hessian argument is exact there).
 void BM_IpoptScenario(benchmark::State& state, const char* scenario, const char* hessian,
                       bool converging = false) {
   const int horizon = static_cast<int>(state.range(0));
@@ -120,7 +120,7 @@ void BM_IpoptScenario(benchmark::State& state, const char* scenario, const char*
   if (converging) {
     overrides.insert(overrides.end(),
                      {"controller.latency_compensation=true", "mpc.speed_increments=priced",
-                      "mpc.weights.s_V_per_mps2=30"});
+                      "mpc.weights.s_V_per_mps2=30", "mpc.resimulate_warm_start=true"});
   }
   const sim::Scenario s = sim::LoadScenario(scenario, overrides);
   std::vector<double> cpu_ms;

@@ -237,6 +237,7 @@ ParameterList MpcController::Parameters() const {
            EffectiveDeadline_s(options_.solver, options_.problem.limits.control_period_s,
                                /*cold_start=*/true)},
           {"max_iterations", options_.solver.max_iterations},
+          {"resimulate_warm_start", options_.solver.resimulate_warm_start ? 1.0 : 0.0},
           {"tolerance", options_.solver.tolerance}};
 }
 

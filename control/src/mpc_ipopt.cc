@@ -27,7 +27,8 @@ std::mutex& IpoptMutex() {
 
 class MpcTnlp final : public Ipopt::TNLP {
  public:
-  MpcTnlp(const MpcProblem& problem, HessianMode hessian) : nlp_(problem, hessian) {
+  MpcTnlp(const MpcProblem& problem, HessianMode hessian, bool resimulate)
+      : nlp_(problem, hessian), resimulate_(resimulate) {
     x_.resize(nlp_.num_variables());
     z_l_.resize(nlp_.num_variables());
     z_u_.resize(nlp_.num_variables());
@@ -49,7 +50,7 @@ class MpcTnlp final : public Ipopt::TNLP {
       std::vector<double> tmp(x_.size());
       nlp_.ShiftVariables(x_.data(), tmp.data(), stages);
       x_ = tmp;
-      nlp_.Resimulate(x_.data());
+      if (resimulate_) nlp_.Resimulate(x_.data());
       nlp_.ShiftVariables(z_l_.data(), tmp.data(), stages);
       z_l_ = tmp;
       nlp_.ShiftVariables(z_u_.data(), tmp.data(), stages);
@@ -166,6 +167,7 @@ class MpcTnlp final : public Ipopt::TNLP {
   }
 
   MultipleShootingNlp nlp_;
+  bool resimulate_;
   std::vector<double> x_, z_l_, z_u_, lambda_;
   bool have_solution_ = false;
   bool warm_ = false;
@@ -178,7 +180,7 @@ class MpcTnlp final : public Ipopt::TNLP {
 class IpoptSolver final : public MpcSolver {
  public:
   IpoptSolver(const MpcProblem& problem, const MpcSolverOptions& options)
-      : options_(options), tnlp_(new MpcTnlp(problem, options.hessian)),
+      : options_(options), tnlp_(new MpcTnlp(problem, options.hessian, options.resimulate_warm_start)),
         app_(IpoptApplicationFactory()) {
     std::string error;
     if (!options_.IsValid(problem.limits.control_period_s, &error)) {

@@ -98,6 +98,8 @@ mpc:
   tolerance: 1.0e-4
   hessian: gauss_newton
   warm_start: true
+  # Ipopt: re-simulate the shifted warm start from the new x0 (on in the converging settings).
+  resimulate_warm_start: false
   weights: {q_e_u_per_px2: 0.01, q_e_v_per_px2: 0.01, q_e_v2_per_px2: 0.01, q_alpha_per_rad2: 0.5,
             q_beta_per_rad2: 0, terminal_scale: 5, r_V_per_mps2: 0.1, r_omega_r_per_radps2: 0.05,
             r_omega_alpha_per_radps2: 0.05, r_omega_beta_per_radps2: 0.05, s_V_per_mps2: 1,

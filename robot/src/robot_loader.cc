@@ -257,6 +257,7 @@ void ReadMpc(ConfigSection s, RobotConfig* config, Reader& r) {
                : mpc::HessianMode::kGaussNewton;
   });
   r.Flag(s, "warm_start", PANTILT_FIELD(controller.mpc.solver.warm_start));
+  r.Flag(s, "resimulate_warm_start", PANTILT_FIELD(controller.mpc.solver.resimulate_warm_start));
   s.RejectUnknownKeys();
 }
 

@@ -175,6 +175,27 @@ TEST(MpcIpopt, PricedSpeedIncrementsConvergeUnderBoxNoise) {
   EXPECT_LT(p.rms_e_v_px, h.rms_e_v_px + 1.0);
 }
 
+// The converging settings' warm start re-simulated from the new x0 (mpc.resimulate_warm_start):
+// the shifted plan then satisfies the dynamics and its first input's new box, and fewer solves
+// reach the cap. Everything else as in apps/examples/mpc-ipopt-converging.yaml.
+TEST(MpcIpopt, ResimulatedWarmStartCapsLessOftenUnderBoxNoise) {
+  const std::vector<std::string> common = {"duration_s=10", "controller.latency_compensation=true",
+                                           "mpc.hessian=exact", "mpc.weights.s_V_per_mps2=30",
+                                           "mpc.speed_increments=priced"};
+  std::vector<std::string> shifted = common, resimulated = common;
+  shifted.push_back("mpc.resimulate_warm_start=false");
+  resimulated.push_back("mpc.resimulate_warm_start=true");
+  const Metrics a = RunMetrics(LoadScenario("indoor", shifted), "mpc-ipopt");
+  const Metrics b = RunMetrics(LoadScenario("indoor", resimulated), "mpc-ipopt");
+  ASSERT_EQ(a.solves, b.solves);
+  // 10 s (the acquisition's first second caps most): 6.78 -> 6.28 %; over 20 s, seeds 1-3,
+  // 5.3 / 4.3 / 4.9 -> 4.9 / 3.6 / 4.6 % (MPC README).
+  EXPECT_LT(b.capped_fraction, a.capped_fraction);
+  EXPECT_EQ(b.visible_fraction, 1.0);
+  EXPECT_EQ(b.limit_violations, 0);
+  EXPECT_LT(b.rms_e_v_px, a.rms_e_v_px + 0.2);
+}
+
 TEST(MpcConfig, KeysReachTheControllerAndBadOnesNameTheirLine) {
   const Scenario s = LoadScenario("static", {"mpc.horizon=10", "mpc.weights.q_e_u_per_px2=0.5",
                                              "mpc.solver=ceres"});
@@ -197,6 +218,14 @@ TEST(MpcConfig, KeysReachTheControllerAndBadOnesNameTheirLine) {
     if (k == "speed_increments_priced") priced_found += v == 1.0 ? 1 : -1;
   }
   EXPECT_EQ(priced_found, 1);
+  int resimulate_found = 0;
+  auto resimulating =
+      MakeController("mpc", LoadScenario("static", {"mpc.resimulate_warm_start=true"}));
+  for (const auto& [k, v] : resimulating->Parameters()) {
+    if (k == "resimulate_warm_start") resimulate_found += v == 1.0 ? 1 : -1;
+  }
+  EXPECT_EQ(resimulate_found, 1);
+  EXPECT_THROW(LoadScenario("static", {"mpc.resimulate_warm_start=maybe"}), ConfigError);
 }
 
 // The MPC's timing against the control period (control's rules), named at their keys.

@@ -65,6 +65,13 @@ struct MpcSolverOptions {
   // of the Jet Jacobian) or without it (kGaussNewton: the cost's constant Hessian).
   HessianMode hessian = HessianMode::kGaussNewton;
   bool warm_start = true;
+  // Ipopt only: the shifted warm start's states re-simulated from the new x0 through its
+  // inputs (clamped into their boxes), so that the start satisfies the dynamics and the bounds
+  // (MultipleShootingNlp::Resimulate). With the converging settings (priced speed increments,
+  // exact Hessian) it takes indoor's capped share below 5 % (seeds 1-3: 5.3 / 4.3 / 4.9 ->
+  // 4.9 / 3.6 / 4.6 %); with the default hard rows it moves tracking both ways by up to 2 %
+  // (pan-limit e_u 6.45 -> 6.59 px), hence off by default. MPC README, "Solves that converge".
+  bool resimulate_warm_start = false;
   int print_level = 0;  // Ipopt print_level / Ceres progress to stdout when > 0
 
   // The rules that need no other option.
