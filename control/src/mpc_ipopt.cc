@@ -204,7 +204,8 @@ class IpoptSolver final : public MpcSolver {
     // deadline or the iteration cap cut short, at the value it had reached (a small mu there
     // stalls the next solve: measured, every later solve then missed its deadline too).
     app_->Options()->SetNumericValue("mu_init", warm ? next_warm_mu_ : 0.1);
-    // Re-optimizing keeps the KKT structure and MUMPS's symbolic analysis across solves.
+    // Re-optimizing reuses the application, its options and the TNLP; MUMPS's symbolic
+    // analysis is still redone in every solve (8 % of the time, measured: MPC README).
     const Ipopt::ApplicationReturnStatus rs =
         optimized_once_ ? app_->ReOptimizeTNLP(tnlp_) : app_->OptimizeTNLP(tnlp_);
     optimized_once_ = true;
