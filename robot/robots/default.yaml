@@ -81,7 +81,8 @@ controller:
   lost_target: {policy: predict, sweep_rate_radps: 0.3, image_margin_px: 0, search_timeout_s: 3,
                 reacquire_gate_chi2: 13.8, reacquire_min_score: 1}
   estimation: {drift_feedforward: false, height: false, smooth_path: true, pixel_std_px: 2,
-               height_prior_m: 1.7, height_prior_std_m: 0.3, drift_date_boxes_by_age: true}
+               height_prior_m: 1.7, height_prior_std_m: 0.3, tilt_zero_std_rad: 0.01,
+               drift_date_boxes_by_age: true}
 mpc:
   horizon: 20
   dt_s: 0.05

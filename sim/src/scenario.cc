@@ -7,6 +7,20 @@
 
 namespace pantilt::sim {
 
+bool TiltZeroErrorIsValid(double error_rad, SensorModel sensor, std::string* why) {
+  // A larger pitch error is a mis-built rig, not a calibration tolerance.
+  constexpr double kMaxTiltZeroErrorRad = 0.2;
+  if (!(std::abs(error_rad) <= kMaxTiltZeroErrorRad)) {
+    *why = "must be finite and at most 0.2 rad in magnitude";
+    return false;
+  }
+  if (error_rad != 0.0 && sensor == SensorModel::kVision) {
+    *why = "the rendered camera does not model it (ideal and noisy sensors only)";
+    return false;
+  }
+  return true;
+}
+
 bool WorldOccluder::IsValid(std::string* error) const {
   auto fail = [error](const char* why) {
     if (error != nullptr) *error = why;
@@ -172,6 +186,9 @@ bool Scenario::IsValid(std::string* error) const {
     if (!occluders[i].IsValid(&why)) return fail(which + why);
     // The simulator has no collisions; a camera starting inside a box would see nothing at all.
     if (occluders[i].Contains(camera_start)) return fail(which + "the robot starts inside it");
+  }
+  if (!TiltZeroErrorIsValid(tilt_zero_error_rad, sensor.model, &why)) {
+    return fail("world.tilt_zero_error_rad: " + why);
   }
   if (!room.IsValid(&why)) return fail("world.room: " + why);
   if (!room.Contains({init.x_m, init.y_m})) return fail("world.room: the robot starts outside it");

@@ -145,6 +145,7 @@ void ReadWorld(ConfigSection s, Scenario* scenario) {
     }
   }
   scenario->room = ReadRoom(s.Section("room"), rig);
+  scenario->tilt_zero_error_rad = s.Number("tilt_zero_error_rad", scenario->tilt_zero_error_rad);
   // A person who starts outside the walls would be hidden from the first frame on.
   if (!scenario->room.Contains(Person(scenario->person, Rng(0)).position_m())) {
     s.Fail("room", "the person starts outside the room");
@@ -258,8 +259,13 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   s.person = ReadPerson(person);
   RequireAboveCamera(person, "height_m", s.person.body.height_m, s.rig.mount_height_m);
   for (const ConfigSection& other : root.List("others")) s.others.push_back(ReadPerson(other));
-  ReadWorld(root.Section("world"), &s);
+  ConfigSection world = root.Section("world");
+  ReadWorld(world, &s);
   s.sensor = ReadSensor(root.Section("sensor"));
+  std::string why;
+  if (!TiltZeroErrorIsValid(s.tilt_zero_error_rad, s.sensor.model, &why)) {
+    world.Fail("tilt_zero_error_rad", why);
+  }
   // The tracker's latency is a property of the deployed pipeline, known as its noise is: the
   // height estimator dates each box back by it.
   if (s.sensor.model != SensorModel::kIdeal && s.sensor.latency_s < 0.5) {
@@ -271,7 +277,6 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   if (!(s.settle_s >= 0.0)) metrics.Fail("settle_s", "must be >= 0");
   root.RejectUnknownKeys();
   // Every rule of IsValid was checked above at its key; this only guards rules added later.
-  std::string why;
   if (!s.IsValid(&why)) throw ConfigError(source + ": " + why);
   return s;
 }

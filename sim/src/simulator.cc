@@ -129,7 +129,10 @@ void Simulator::UpdateTruth() {
   TrueFeatures& f = state_.target;
   f.t_s = state_.t_s;
   const Person& target = people_.front();
-  f.in_front = models::ProjectPerson(scenario_.camera, scenario_.rig.mount(), state_.rig,
+  // The camera as built: pitched by the tilt zero error against what the encoder reports.
+  models::RigPose<double> as_built = state_.rig;
+  as_built.beta_rad += scenario_.tilt_zero_error_rad;
+  f.in_front = models::ProjectPerson(scenario_.camera, scenario_.rig.mount(), as_built,
                                      target.position_m().x(), target.position_m().y(),
                                      target.body(), &f.image);
   if (!f.in_front) {
@@ -140,7 +143,7 @@ void Simulator::UpdateTruth() {
                scenario_.camera.Contains(f.image.head_u_px, f.image.v2_px);
   // The walls and occluders hide the person from every sensor model (the rendered camera draws
   // them itself), by the one rule the ideal and noisy sensors use for their box.
-  const Eigen::Vector3d camera_m = models::CameraCentreInWorld(state_.rig, scenario_.rig.mount());
+  const Eigen::Vector3d camera_m = models::CameraCentreInWorld(as_built, scenario_.rig.mount());
   const bool hidden = f.in_image && HiddenFraction(blockers_, camera_m, target.position_m(),
                                                    target.body().height_m) > kHiddenFractionNoBox;
   f.visible = f.in_image && !hidden && !sensor_.Occluded(f.t_s);

@@ -83,6 +83,24 @@ TEST(EstimationInTheLoop, TheServoLawTakesEveryConfidentEstimate) {
   EXPECT_NEAR(lambda1, applied.lambda1_per_m, 1e-9);
 }
 
+// The rig's tilt zero error (world.tilt_zero_error_rad) is what one view cannot tell from a
+// taller person farther away; the height estimator's prior on it
+// (controller.estimation.tilt_zero_std_rad) decides whether its std covers the error it causes.
+// Outdoor, 2.9 m away, 1.5 m person, a camera pitched 0.01 rad: a tolerance that covers the
+// error stays honest; half of it is confident at once and wrong (measured 0.42 covered).
+TEST(EstimationInTheLoop, ATiltToleranceBelowTheRigsErrorIsOverconfident) {
+  auto covered = [](const std::string& tolerance_rad) {
+    const Scenario s = LoadScenario(
+        "outdoor", {"duration_s=20", "person.height_m=1.5", "world.tilt_zero_error_rad=0.01",
+                    "controller.estimation.height=true",
+                    "controller.estimation.tilt_zero_std_rad=" + tolerance_rad});
+    auto c = MakeController("servo", s);
+    return RunClosedLoop(s, *c, RunOptions{}).metrics.height_covered_fraction;
+  };
+  EXPECT_GE(covered("0.01"), 0.9);
+  EXPECT_LT(covered("0.005"), 0.7);
+}
+
 TEST(EstimationInTheLoop, DriftFeedForwardCutsTheServoLawsLag) {
   const RunResult plain = RunWith({}, "servo");
   const RunResult ff = RunWith({"controller.estimation.drift_feedforward=true"}, "servo");

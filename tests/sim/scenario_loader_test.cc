@@ -134,6 +134,10 @@ TEST(ScenarioLoader, ValuesTheControllersRejectFailAtTheirKey) {
               HasSubstr("key 'controller.servo.pan_deadband_rad'"));
   EXPECT_THAT(ErrorOf("controller:\n  estimation: {height_prior_m: 3}\n"),
               HasSubstr("key 'controller.estimation.height_prior_m'"));
+  EXPECT_THAT(ErrorOf("controller:\n  estimation: {tilt_zero_std_rad: 0}\n"),
+              HasSubstr("test.yaml:2: key 'controller.estimation.tilt_zero_std_rad'"));
+  EXPECT_THAT(ErrorOf("world:\n  tilt_zero_error_rad: .nan\n"),
+              HasSubstr("test.yaml:2: key 'world.tilt_zero_error_rad'"));
   EXPECT_THAT(ErrorOf("mpc: {fov_margin_u_px: -1}\n"), HasSubstr("key 'mpc.fov_margin_u_px'"));
   EXPECT_THAT(ErrorOf("mpc: {fov_margin_v_px: 240}\n"),
               HasSubstr("test.yaml:1: key 'mpc.fov_margin_v_px'"));

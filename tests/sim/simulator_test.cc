@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -174,6 +176,48 @@ TEST(Simulator, RejectsAnInvalidScenario) {
 
 namespace pantilt::sim {
 namespace {
+
+// world.tilt_zero_error_rad pitches the camera as built, not the encoder: the box is the
+// projection at beta + error, the reported tilt is beta (both sensor models see the same).
+TEST(Simulator, ATiltZeroErrorPitchesTheCameraNotTheEncoder) {
+  const double error_rad = 0.02;
+  Scenario s = LoadScenario("static", {"world.tilt_zero_error_rad=0.02"});
+  Simulator sim(s, 1);
+  Simulator calibrated(LoadScenario("static", {}), 1);
+  for (int k = 0; k < 20; ++k) {
+    const control::Command c{0.3, 0.1, 0.2, 0.1};
+    sim.Apply(c);
+    calibrated.Apply(c);
+    sim.StepControlPeriod();
+    calibrated.StepControlPeriod();
+  }
+  models::RigPose<double> as_built = sim.state().rig;
+  as_built.beta_rad += error_rad;
+  const Person walker(s.person, Rng(0));
+  models::PersonImage<double> expected;
+  ASSERT_TRUE(models::ProjectPerson(s.camera, s.rig.mount(), as_built, walker.position_m().x(),
+                                    walker.position_m().y(), walker.body(), &expected));
+  const control::Observation obs = sim.Observe();
+  ASSERT_TRUE(obs.valid);
+  EXPECT_NEAR(obs.v_px, expected.v_px, 1e-9);
+  EXPECT_NEAR(obs.v2_px, expected.v2_px, 1e-9);
+  const control::Observation ref = calibrated.Observe();
+  EXPECT_DOUBLE_EQ(obs.beta_rad, ref.beta_rad);
+  // Looking further up moves the person down the image by about fy * error.
+  EXPECT_NEAR(obs.v_px - ref.v_px, s.camera.fy_px * error_rad, 0.1 * s.camera.fy_px * error_rad);
+
+  for (const auto& bad : std::vector<std::vector<std::string>>{
+           {"world.tilt_zero_error_rad=0.3"},
+           {"world.tilt_zero_error_rad=0.01", "sensor.model=vision"}}) {
+    try {
+      LoadScenario("static", bad);
+      ADD_FAILURE() << "accepted " << bad.front();
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("world.tilt_zero_error_rad"), std::string::npos)
+          << e.what();
+    }
+  }
+}
 
 TEST(Simulator, OdometryIsThePoseInTheStartFrame) {
   Scenario s = LoadScenario("static", {"robot.initial.x_m=1", "robot.initial.y_m=2",

@@ -74,6 +74,11 @@ struct Scenario : robot::RobotConfig {
   std::vector<PersonSpec> others;  // everyone else in the scene
   std::vector<WorldOccluder> occluders;  // world.occluders
   WorldRoom room;                        // world.room
+  // world.tilt_zero_error_rad: the rig as built, which the controller does not know. The camera
+  // looks this much further up than the tilt encoder says (a mount or zero calibration error),
+  // so the boxes carry a common vertical offset; the estimators' prior on it is
+  // controller.estimation.tilt_zero_std_rad. Ideal and noisy sensors only.
+  double tilt_zero_error_rad = 0.0;
   SensorOptions sensor;
   double settle_s = 2.0;  // metrics ignore the transient before this time
 
@@ -81,6 +86,9 @@ struct Scenario : robot::RobotConfig {
   // the camera, the robot outside every box, ...).
   bool IsValid(std::string* error) const;
 };
+
+// The rule for world.tilt_zero_error_rad (at most 0.2 rad; not with the rendered camera).
+bool TiltZeroErrorIsValid(double error_rad, SensorModel sensor, std::string* why);
 
 using robot::CommandLimitsFor;
 using robot::ControllerModelFor;
