@@ -11,7 +11,13 @@ call, and tabulates OUT/compare/runs/*/*/seed*/summary.json into OUT/estimation_
     that whose error is below 2 reported std (worst seed), and RMS e_h / visible fraction with the
     fixed 1.8 m against the estimated height;
   * drift: visible fraction and RMS e_u of each controller without and with drift feed-forward
-    (scenario's own person).
+    (scenario's own person);
+  * lag (heights other than 1.7 m): RMS e_h and visible fraction with the fixed 1.8 m, the
+    estimated height, the true height given to the controller from the start (the oracle: what
+    height estimation can reach at best) and the estimated height with drift feed-forward.
+
+--reuse DIR takes the runs of an earlier estimation_eval folder where it has them all (same
+binaries assumed), so a table can be added without rerunning the others.
 
 Usage (from the repository root, after building follow_sim and follow_compare):
   scripts/estimation_eval.py --out /tmp/estimation-eval --jobs 2
@@ -39,20 +45,36 @@ def write_variant(folder, label, controller, settings):
     return path
 
 
-def height_label(controller, estimated, height_m):
-    return f"{controller}-{'est' if estimated else 'fixed'}-h{height_m}"
+def height_label(controller, kind, height_m):
+    """kind: fixed (the assumed 1.8 m), est (estimated), oracle (told the truth), full (est + drift)."""
+    if kind is True or kind is False:
+        kind = "est" if kind else "fixed"
+    return f"{controller}-{kind}-h{height_m}"
+
+
+ROOTS = []  # folders searched for runs: OUT first, then every --reuse
+
+
+def summary_path(root, scenario, label, seed):
+    return os.path.join(root, "compare", "runs", scenario, label, f"seed{seed}", "summary.json")
 
 
 def load(out, scenario, label, seeds):
     runs = []
     for seed in seeds:
-        path = os.path.join(out, "compare", "runs", scenario, label, f"seed{seed}", "summary.json")
-        if os.path.exists(path):
-            with open(path) as f:
+        found = [summary_path(r, scenario, label, seed) for r in [out] + ROOTS[1:]]
+        found = [p for p in found if os.path.exists(p)]
+        if found:
+            with open(found[0]) as f:
                 runs.append(json.load(f))
         else:
             runs.append(None)  # a failed run: reported as such
     return runs
+
+
+def reusable(label, seeds):
+    return any(all(os.path.exists(summary_path(r, sc, label, seed))
+                   for sc in SCENARIOS for seed in seeds) for r in ROOTS[1:])
 
 
 def fmt(x, digits=3):
@@ -127,6 +149,35 @@ def height_table(out, controllers, heights, seeds):
     return lines, failures
 
 
+def lag_table(out, controllers, heights, seeds):
+    lines = ["| scenario | controller | truth [m] | RMS e_h fixed 1.8 m / est / oracle / est + drift "
+             "[px] | visible fixed / est / est + drift |", "|---|---|---|---|---|"]
+    failures = []
+    for scenario in SCENARIOS:
+        for c in controllers:
+            for h in heights:
+                runs = {k: load(out, scenario, height_label(c, k, h), seeds)
+                        for k in ("fixed", "est", "oracle", "full")}
+                if any(r is None for rs in runs.values() for r in rs):
+                    lines.append(f"| {scenario} | {c} | {h} | run failed | |")
+                    failures.append((scenario, c, h, "run failed"))
+                    continue
+                eh = {k: mean(values(rs, "rms_e_h_px", metric=True)) for k, rs in runs.items()}
+                vis = {k: mean(values(rs, "visible_fraction", metric=True))
+                       for k, rs in runs.items()}
+                lines.append(
+                    f"| {scenario} | {c} | {h} | " +
+                    " / ".join(fmt(eh[k], 1) for k in ("fixed", "est", "oracle", "full")) + " | " +
+                    " / ".join(fmt(vis[k], 3) for k in ("fixed", "est", "full")) + " |")
+                # Height alone is checked by the height table.
+                if eh["full"] is not None and eh["fixed"] is not None and eh["full"] >= eh["fixed"]:
+                    failures.append((scenario, c, h, "height + drift: RMS e_h not below fixed 1.8 m"))
+                if vis["full"] is not None and vis["fixed"] is not None and (
+                        vis["full"] < vis["fixed"] - 1e-9):
+                    failures.append((scenario, c, h, "height + drift: visible fraction lost"))
+    return lines, failures
+
+
 def drift_table(out, controllers, seeds):
     lines = ["| scenario | controller | visible plain / drift | RMS e_u plain / drift [px] | "
              "RMS e_h plain / drift [px] |", "|---|---|---|---|---|"]
@@ -162,45 +213,68 @@ def main():
     parser.add_argument("--seeds", default="1,2,3")
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
     parser.add_argument("--jobs", default="2")
-    parser.add_argument("--no-drift", action="store_true", help="height tables only")
+    parser.add_argument("--tables", default="height,drift,lag",
+                        help="which tables (and so which runs): height, drift, lag")
+    parser.add_argument("--no-drift", action="store_true", help="the same as --tables height")
+    parser.add_argument("--reuse", action="append", default=[],
+                        help="earlier estimation_eval folder whose runs are taken where complete")
     args = parser.parse_args()
+    tables = {"height"} if args.no_drift else set(args.tables.split(","))
+    if not tables <= {"height", "drift", "lag"}:
+        sys.exit(f"estimation_eval: --tables takes height, drift, lag; got {args.tables}")
     SCENARIOS[:] = args.scenarios.split(",")
     if os.path.exists(args.out):
         sys.exit(f"estimation_eval: {args.out} exists; give a new folder")
+    ROOTS[:] = [args.out] + args.reuse
     controllers = args.controllers.split(",")
     heights = [float(h) for h in args.heights.split(",")]
+    lag_heights = [h for h in heights if h != 1.7]
     seeds = [int(s) for s in args.seeds.split(",")]
     folder = os.path.join(args.out, "variants")
     os.makedirs(folder)
-    variants = []
+    wanted = {}  # label -> (controller, settings)
     for c in controllers:
         for h in heights:
-            variants.append(write_variant(folder, height_label(c, False, h), c,
-                                          {"person.height_m": h}))
-            variants.append(write_variant(folder, height_label(c, True, h), c,
-                                          {"person.height_m": h,
-                                           "controller.estimation.height": "true"}))
-        if not args.no_drift:
-            variants.append(write_variant(folder, f"{c}-plain", c, {}))
-            variants.append(write_variant(folder, f"{c}-drift", c,
-                                          {"controller.estimation.drift_feedforward": "true"}))
+            kinds = (["fixed", "est"] if "height" in tables else []) + (
+                ["fixed", "est", "oracle", "full"] if "lag" in tables and h in lag_heights else [])
+            settings = {"fixed": {}, "est": {"controller.estimation.height": "true"},
+                        "oracle": {"controller.assumed_person_height_m": h},
+                        "full": {"controller.estimation.height": "true",
+                                 "controller.estimation.drift_feedforward": "true"}}
+            for k in kinds:
+                wanted[height_label(c, k, h)] = (c, {"person.height_m": h, **settings[k]})
+        if "drift" in tables:
+            wanted[f"{c}-plain"] = (c, {})
+            wanted[f"{c}-drift"] = (c, {"controller.estimation.drift_feedforward": "true"})
+    variants = [write_variant(folder, label, c, settings)
+                for label, (c, settings) in wanted.items() if not reusable(label, seeds)]
     cmd = [os.path.join(args.bin, "follow_compare"), "--controllers", "", "--scenarios",
            ",".join(SCENARIOS), "--seeds", args.seeds, "--jobs", args.jobs, "--out",
            os.path.join(args.out, "compare"), "--no-plots", "--no-progress"]
     for v in variants:
         cmd += ["--variant", v]
-    print(" ".join(cmd), flush=True)
-    rc = subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode
-    if rc not in (0, 2):  # 2: some runs failed, reported below
-        sys.exit(f"estimation_eval: follow_compare failed ({rc})")
-    h_lines, h_fail = height_table(args.out, controllers, heights, seeds)
+    if variants:
+        print(" ".join(cmd), flush=True)
+        rc = subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode
+        if rc not in (0, 2):  # 2: some runs failed, reported below
+            sys.exit(f"estimation_eval: follow_compare failed ({rc})")
     report = [f"# Estimation in the loop\n\nseeds {args.seeds}; `applied`: the height behind the "
-              "controller's lambdas (1.8 m until the estimator is confident).\n", *h_lines]
-    failures = [" / ".join(str(x) for x in f) for f in h_fail]
-    if not args.no_drift:
+              "controller's lambdas (1.8 m until the estimator is confident).\n"]
+    failures = []
+    if "height" in tables:
+        h_lines, h_fail = height_table(args.out, controllers, heights, seeds)
+        report += h_lines
+        failures += [" / ".join(str(x) for x in f) for f in h_fail]
+    if "drift" in tables:
         d_lines, d_fail = drift_table(args.out, controllers, seeds)
         report += ["\n## Drift feed-forward\n", *d_lines]
         failures += [" / ".join(str(x) for x in f) for f in d_fail]
+    if "lag" in tables and lag_heights:
+        l_lines, l_fail = lag_table(args.out, controllers, lag_heights, seeds)
+        report += ["\n## RMS e_h: what the right height buys\n",
+                   "oracle: the controller told the true height from the start, no estimation.\n",
+                   *l_lines]
+        failures += [" / ".join(str(x) for x in f) for f in l_fail]
     report += ["\n## Targets missed\n"] + [f"- {f}" for f in failures] + (
         ["- none"] if not failures else [])
     text = "\n".join(report) + "\n"
