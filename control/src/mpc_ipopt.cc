@@ -27,7 +27,8 @@ std::mutex& IpoptMutex() {
 
 class MpcTnlp final : public Ipopt::TNLP {
  public:
-  MpcTnlp(const MpcProblem& problem, HessianMode hessian) : nlp_(problem, hessian) {
+  MpcTnlp(const MpcProblem& problem, HessianMode hessian, bool resimulate)
+      : nlp_(problem, hessian), resimulate_(resimulate) {
     x_.resize(nlp_.num_variables());
     z_l_.resize(nlp_.num_variables());
     z_u_.resize(nlp_.num_variables());
@@ -49,6 +50,7 @@ class MpcTnlp final : public Ipopt::TNLP {
       std::vector<double> tmp(x_.size());
       nlp_.ShiftVariables(x_.data(), tmp.data(), stages);
       x_ = tmp;
+      if (resimulate_) nlp_.Resimulate(x_.data());
       nlp_.ShiftVariables(z_l_.data(), tmp.data(), stages);
       z_l_ = tmp;
       nlp_.ShiftVariables(z_u_.data(), tmp.data(), stages);
@@ -165,6 +167,7 @@ class MpcTnlp final : public Ipopt::TNLP {
   }
 
   MultipleShootingNlp nlp_;
+  bool resimulate_;
   std::vector<double> x_, z_l_, z_u_, lambda_;
   bool have_solution_ = false;
   bool warm_ = false;
@@ -177,7 +180,7 @@ class MpcTnlp final : public Ipopt::TNLP {
 class IpoptSolver final : public MpcSolver {
  public:
   IpoptSolver(const MpcProblem& problem, const MpcSolverOptions& options)
-      : options_(options), tnlp_(new MpcTnlp(problem, options.hessian)),
+      : options_(options), tnlp_(new MpcTnlp(problem, options.hessian, options.resimulate_warm_start)),
         app_(IpoptApplicationFactory()) {
     std::string error;
     if (!options_.IsValid(problem.limits.control_period_s, &error)) {
@@ -201,7 +204,8 @@ class IpoptSolver final : public MpcSolver {
     // deadline or the iteration cap cut short, at the value it had reached (a small mu there
     // stalls the next solve: measured, every later solve then missed its deadline too).
     app_->Options()->SetNumericValue("mu_init", warm ? next_warm_mu_ : 0.1);
-    // Re-optimizing keeps the KKT structure and MUMPS's symbolic analysis across solves.
+    // Re-optimizing reuses the application, its options and the TNLP; MUMPS's symbolic
+    // analysis is still redone in every solve (8 % of the time, measured: MPC README).
     const Ipopt::ApplicationReturnStatus rs =
         optimized_once_ ? app_->ReOptimizeTNLP(tnlp_) : app_->OptimizeTNLP(tnlp_);
     optimized_once_ = true;
