@@ -282,6 +282,8 @@ std::string SummaryJson(const Scenario& s, const control::Controller& controller
                 {"occluders", occluders},
                 {"others", others},
                 {"occlusions_s", s.sensor.occlusions_s}};
+  // Only when set, as mount_offsets: a run on a calibrated rig writes what it always wrote.
+  if (s.tilt_zero_error_rad != 0.0) j["world"]["tilt_zero_error_rad"] = s.tilt_zero_error_rad;
   j["human_height_m"] = s.person.body.height_m;
   j["assumed_human_height_m"] = s.controller.assumed_person_height_m;
   j["H_px"] = s.H_px;

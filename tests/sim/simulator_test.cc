@@ -205,6 +205,13 @@ TEST(Simulator, ATiltZeroErrorPitchesTheCameraNotTheEncoder) {
   EXPECT_DOUBLE_EQ(obs.beta_rad, ref.beta_rad);
   // Looking further up moves the person down the image by about fy * error.
   EXPECT_NEAR(obs.v_px - ref.v_px, s.camera.fy_px * error_rad, 0.1 * s.camera.fy_px * error_rad);
+  // A run's summary says how the rig was built, so that it can be rerun.
+  auto controller = MakeController("servo", s);
+  EXPECT_NE(SummaryJson(s, *controller, 1, Metrics{}).find("\"tilt_zero_error_rad\": 0.02"),
+            std::string::npos);
+  const Scenario calibrated_s = LoadScenario("static", {});
+  EXPECT_EQ(SummaryJson(calibrated_s, *controller, 1, Metrics{}).find("tilt_zero_error_rad"),
+            std::string::npos);
 
   for (const auto& bad : std::vector<std::vector<std::string>>{
            {"world.tilt_zero_error_rad=0.3"},
