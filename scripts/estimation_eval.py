@@ -47,12 +47,10 @@ def write_variant(folder, label, controller, settings):
 
 def height_label(controller, kind, height_m):
     """kind: fixed (the assumed 1.8 m), est (estimated), oracle (told the truth), full (est + drift)."""
-    if kind is True or kind is False:
-        kind = "est" if kind else "fixed"
     return f"{controller}-{kind}-h{height_m}"
 
 
-ROOTS = []  # folders searched for runs: OUT first, then every --reuse
+REUSE = []  # earlier estimation_eval folders (--reuse), searched after OUT
 
 
 def summary_path(root, scenario, label, seed):
@@ -62,7 +60,7 @@ def summary_path(root, scenario, label, seed):
 def load(out, scenario, label, seeds):
     runs = []
     for seed in seeds:
-        found = [summary_path(r, scenario, label, seed) for r in [out] + ROOTS[1:]]
+        found = [summary_path(r, scenario, label, seed) for r in [out] + REUSE]
         found = [p for p in found if os.path.exists(p)]
         if found:
             with open(found[0]) as f:
@@ -74,7 +72,7 @@ def load(out, scenario, label, seeds):
 
 def reusable(label, seeds):
     return any(all(os.path.exists(summary_path(r, sc, label, seed))
-                   for sc in SCENARIOS for seed in seeds) for r in ROOTS[1:])
+                   for sc in SCENARIOS for seed in seeds) for r in REUSE)
 
 
 def fmt(x, digits=3):
@@ -113,8 +111,8 @@ def height_table(out, controllers, heights, seeds):
     for scenario in SCENARIOS:
         for c in controllers:
             for h in heights:
-                est = load(out, scenario, height_label(c, True, h), seeds)
-                fixed = load(out, scenario, height_label(c, False, h), seeds)
+                est = load(out, scenario, height_label(c, "est", h), seeds)
+                fixed = load(out, scenario, height_label(c, "fixed", h), seeds)
                 if any(r is None for r in est + fixed):
                     lines.append(f"| {scenario} | {c} | {h} | run failed | | | | | | |")
                     failures.append((scenario, c, h, "run failed"))
@@ -225,7 +223,7 @@ def main():
     SCENARIOS[:] = args.scenarios.split(",")
     if os.path.exists(args.out):
         sys.exit(f"estimation_eval: {args.out} exists; give a new folder")
-    ROOTS[:] = [args.out] + args.reuse
+    REUSE[:] = args.reuse
     controllers = args.controllers.split(",")
     heights = [float(h) for h in args.heights.split(",")]
     lag_heights = [h for h in heights if h != 1.7]

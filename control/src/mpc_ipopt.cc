@@ -180,7 +180,8 @@ class MpcTnlp final : public Ipopt::TNLP {
 class IpoptSolver final : public MpcSolver {
  public:
   IpoptSolver(const MpcProblem& problem, const MpcSolverOptions& options)
-      : options_(options), tnlp_(new MpcTnlp(problem, options.hessian, options.resimulate_warm_start)),
+      : options_(options),
+        tnlp_(new MpcTnlp(problem, options.hessian, options.resimulate_warm_start)),
         app_(IpoptApplicationFactory()) {
     std::string error;
     if (!options_.IsValid(problem.limits.control_period_s, &error)) {

@@ -48,15 +48,21 @@ InputVec MultipleShootingNlp::InputAt(const double* x, int k) const {
   return Eigen::Map<const InputVec>(x + U(k));
 }
 
+void MultipleShootingNlp::InputBox(int k, InputVec* lower, InputVec* upper) const {
+  if (k == 0) {
+    ocp_.FirstInputBounds(input_.last_u, lower, upper);
+    return;
+  }
+  *lower = -ocp_.max_rate();
+  *upper = ocp_.max_rate();
+}
+
 void MultipleShootingNlp::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) const {
-  InputVec lo0, hi0;
-  ocp_.FirstInputBounds(input_.last_u, &lo0, &hi0);
-  const InputVec& rate = ocp_.max_rate();
   for (int k = 0; k < N(); ++k) {
-    for (int j = 0; j < kNu; ++j) {
-      x_l[U(k) + j] = k == 0 ? lo0(j) : -rate(j);
-      x_u[U(k) + j] = k == 0 ? hi0(j) : rate(j);
-    }
+    InputVec lo, hi;
+    InputBox(k, &lo, &hi);
+    Eigen::Map<InputVec>(x_l + U(k)) = lo;
+    Eigen::Map<InputVec>(x_u + U(k)) = hi;
     for (int j = 0; j < kNx; ++j) {
       x_l[X(k + 1) + j] = -kInf;
       x_u[X(k + 1) + j] = kInf;
@@ -299,14 +305,11 @@ void MultipleShootingNlp::ColdStart(double* x) const {
 }
 
 void MultipleShootingNlp::Resimulate(double* x) const {
-  InputVec lo0, hi0;
-  ocp_.FirstInputBounds(input_.last_u, &lo0, &hi0);
-  const InputVec& rate = ocp_.max_rate();
   StateVec xs = input_.x0;
   for (int k = 0; k < N(); ++k) {
     Eigen::Map<InputVec> u(x + U(k));
-    const InputVec lo = k == 0 ? lo0 : InputVec(-rate);
-    const InputVec hi = k == 0 ? hi0 : rate;
+    InputVec lo, hi;
+    InputBox(k, &lo, &hi);
     u = u.cwiseMax(lo).cwiseMin(hi);
     xs = ocp_.Step(xs, u, input_.image_drift_pxps);
     Eigen::Map<StateVec>(x + X(k + 1)) = xs;

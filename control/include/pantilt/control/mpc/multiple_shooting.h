@@ -82,6 +82,8 @@ class MultipleShootingNlp final {
  private:
   StateVec StateAt(const double* x, int k) const;  // x_0 from the input
   InputVec InputAt(const double* x, int k) const;
+  // The box of input k: the first input's moves with the last command, the others' is the rate.
+  void InputBox(int k, InputVec* lower, InputVec* upper) const;
   void UpdateStages(const double* x);
   void AddCurvature(int k, const double* lambda, double* values, int* cursor);
   // Calls visit(row, col, value) for every Jacobian entry in the one order structure and
