@@ -3,6 +3,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include <Eigen/LU>
+
 #include "pantilt/control/mpc/multiple_shooting.h"
 
 namespace pantilt::control::mpc {
@@ -32,20 +34,52 @@ void ShiftBlocks(const double* previous, double* shifted, int base, int width, i
 
 MultipleShootingNlp::MultipleShootingNlp(const MpcProblem& problem, HessianMode hessian)
     : ocp_(problem), hessian_(hessian) {
+  for (int i = 0; i < kNs; ++i) soft_rows_.row(i) = ocp_.soft()[i].row;
+  const Eigen::FullPivLU<Eigen::Matrix<double, kNx, kNx>> lu(soft_rows_);
+  if (!lu.isInvertible()) {
+    throw std::logic_error("multiple shooting: the soft rows are not a change of coordinates");
+  }
+  soft_rows_inv_ = lu.inverse();
+  state_map_ << soft_rows_inv_, soft_rows_inv_, -soft_rows_inv_;
+  for (int a = 0; a < 3 * kNs; ++a) {
+    for (int b = 0; b <= a; ++b) {
+      if ((state_map_.col(a).array() != 0.0 && state_map_.col(b).array() != 0.0).any()) {
+        state_cost_pattern_.emplace_back(a, b);
+      }
+    }
+  }
+  for (int j = 0; j < kNu; ++j) {
+    if (ocp_.max_increment()(j) < kInf) increment_axes_.push_back(j);
+  }
   f_.resize(N());
   jac_.assign(N(), Eigen::Matrix<double, kNx, kNx + kNu>::Zero());
   VisitJacobian([this](int, int, double) { ++jacobian_nonzeros_; });
   VisitHessianStructure([this](int, int) { ++hessian_nonzeros_; });
 }
 
+StateVec MultipleShootingNlp::SoftValuesAt(const double* x, int k) const {
+  return Eigen::Map<const StateVec>(x + W(k)) + Eigen::Map<const StateVec>(x + SHi(k)) -
+         Eigen::Map<const StateVec>(x + SLo(k));
+}
+
 StateVec MultipleShootingNlp::StateAt(const double* x, int k) const {
   if (k == 0) return input_.x0;
-  return Eigen::Map<const StateVec>(x + X(k));
+  return soft_rows_inv_ * SoftValuesAt(x, k);
 }
 
 InputVec MultipleShootingNlp::InputAt(const double* x, int k) const {
   if (k < 0) return input_.last_u;
   return Eigen::Map<const InputVec>(x + U(k));
+}
+
+void MultipleShootingNlp::SetState(double* x, int k, const StateVec& state) const {
+  const StateVec y = soft_rows_ * state;
+  for (int i = 0; i < kNs; ++i) {
+    const SoftConstraint& c = ocp_.soft()[i];
+    x[W(k) + i] = std::clamp(y(i), c.lower, c.upper);
+    x[SHi(k) + i] = std::max(0.0, y(i) - c.upper);
+    x[SLo(k) + i] = std::max(0.0, c.lower - y(i));
+  }
 }
 
 void MultipleShootingNlp::InputBox(int k, InputVec* lower, InputVec* upper) const {
@@ -63,30 +97,20 @@ void MultipleShootingNlp::Bounds(double* x_l, double* x_u, double* g_l, double* 
     InputBox(k, &lo, &hi);
     Eigen::Map<InputVec>(x_l + U(k)) = lo;
     Eigen::Map<InputVec>(x_u + U(k)) = hi;
-    for (int j = 0; j < kNx; ++j) {
-      x_l[X(k + 1) + j] = -kInf;
-      x_u[X(k + 1) + j] = kInf;
-    }
     for (int i = 0; i < kNs; ++i) {
-      x_l[S(k + 1) + i] = 0.0;
-      x_u[S(k + 1) + i] = kInf;
+      const SoftConstraint& c = ocp_.soft()[i];
+      x_l[W(k + 1) + i] = std::max(c.lower, -kInf);
+      x_u[W(k + 1) + i] = std::min(c.upper, kInf);
+      x_l[SHi(k + 1) + i] = x_l[SLo(k + 1) + i] = 0.0;
+      x_u[SHi(k + 1) + i] = x_u[SLo(k + 1) + i] = kInf;
     }
   }
   int row = 0;
   for (; row < kNx * N(); ++row) g_l[row] = g_u[row] = 0.0;
-  for (int k = 0; k < N(); ++k) {
-    for (const SoftConstraint& c : ocp_.soft()) {
-      g_l[row] = -kInf;
-      g_u[row++] = c.upper;
-      g_l[row] = c.lower;
-      g_u[row++] = kInf;
-    }
-  }
   for (int k = 1; k < N(); ++k) {
-    for (int j = 0; j < kNu; ++j) {
-      const double limit = std::min(ocp_.max_increment()(j), kInf);  // inf: no row bound
-      g_l[row] = -limit;
-      g_u[row++] = limit;
+    for (int j : increment_axes_) {
+      g_l[row] = -ocp_.max_increment()(j);
+      g_u[row++] = ocp_.max_increment()(j);
     }
   }
 }
@@ -102,7 +126,8 @@ double MultipleShootingNlp::Objective(const double* x) const {
     const StateVec xs = StateAt(x, k + 1);
     f += (ocp_.StateWeight(k + 1).array() * xs.array().square()).sum();
     for (int i = 0; i < kNs; ++i) {
-      f += Ocp::SoftWeight(i, input_) * ocp_.soft()[i].Price(x[S(k + 1) + i]);
+      const SoftConstraint& c = ocp_.soft()[i];
+      f += Ocp::SoftWeight(i, input_) * (c.Price(x[SHi(k + 1) + i]) + c.Price(x[SLo(k + 1) + i]));
     }
   }
   return f;
@@ -116,11 +141,13 @@ void MultipleShootingNlp::Gradient(const double* x, double* grad) const {
     InputVec g = 2.0 * r.cwiseProduct(u) + 2.0 * s.cwiseProduct(u - InputAt(x, k - 1));
     if (k + 1 < N()) g -= 2.0 * s.cwiseProduct(InputAt(x, k + 1) - u);
     Eigen::Map<InputVec>(grad + U(k)) = g;
-    Eigen::Map<StateVec>(grad + X(k + 1)) =
-        2.0 * ocp_.StateWeight(k + 1).cwiseProduct(StateAt(x, k + 1));
+    const StateVec dq = 2.0 * ocp_.StateWeight(k + 1).cwiseProduct(StateAt(x, k + 1));
+    Eigen::Map<Eigen::Matrix<double, 3 * kNs, 1>>(grad + W(k + 1)) = state_map_.transpose() * dq;
     for (int i = 0; i < kNs; ++i) {
       const SoftConstraint& c = ocp_.soft()[i];
-      grad[S(k + 1) + i] = Ocp::SoftWeight(i, input_) * (c.l1 + 2.0 * c.l2 * x[S(k + 1) + i]);
+      const double w = Ocp::SoftWeight(i, input_);
+      grad[SHi(k + 1) + i] += w * (c.l1 + 2.0 * c.l2 * x[SHi(k + 1) + i]);
+      grad[SLo(k + 1) + i] += w * (c.l1 + 2.0 * c.l2 * x[SLo(k + 1) + i]);
     }
   }
 }
@@ -145,51 +172,35 @@ void MultipleShootingNlp::Constraints(const double* x, double* g) {
     const StateVec d = StateAt(x, k + 1) - f_[k];
     for (int i = 0; i < kNx; ++i) g[row++] = d(i);
   }
-  for (int k = 0; k < N(); ++k) {
-    const StateVec xs = StateAt(x, k + 1);
-    for (int i = 0; i < kNs; ++i) {
-      const double c = ocp_.soft()[i].Value(xs);
-      g[row++] = c - x[S(k + 1) + i];
-      g[row++] = c + x[S(k + 1) + i];
-    }
-  }
   for (int k = 1; k < N(); ++k) {
     const InputVec du = InputAt(x, k) - InputAt(x, k - 1);
-    for (int j = 0; j < kNu; ++j) g[row++] = du(j);
+    for (int j : increment_axes_) g[row++] = du(j);
   }
 }
 
 template <typename Visit>
 void MultipleShootingNlp::VisitJacobian(Visit visit) const {
-  // Dynamics rows x_{k+1} - F(x_k, u_k).
+  // Dynamics rows x_{k+1} - F(x_k, u_k), with x_k = M (w, s_hi, s_lo)_k: M's non-zeros for the
+  // new state, every entry of dF/dx M for the old one (the structure must not depend on values).
   for (int k = 0; k < N(); ++k) {
+    const Eigen::Matrix<double, kNx, 3 * kNs> jx = jac_[k].leftCols<kNx>() * state_map_;
     for (int i = 0; i < kNx; ++i) {
       const int r = kNx * k + i;
-      visit(r, X(k + 1) + i, 1.0);
+      for (int c = 0; c < 3 * kNs; ++c) {
+        if (state_map_(i, c) != 0.0) visit(r, W(k + 1) + c, state_map_(i, c));
+      }
       for (int j = 0; j < kNu; ++j) visit(r, U(k) + j, -jac_[k](i, kNx + j));
       if (k >= 1) {
-        for (int j = 0; j < kNx; ++j) visit(r, X(k) + j, -jac_[k](i, j));
+        for (int c = 0; c < 3 * kNs; ++c) visit(r, W(k) + c, -jx(i, c));
       }
     }
   }
-  // Soft rows c x - s (upper side), c x + s (lower side): the non-zeros of c only.
-  int row = kNx * N();
-  for (int k = 0; k < N(); ++k) {
-    for (int i = 0; i < kNs; ++i) {
-      const Eigen::Matrix<double, 1, kNx>& c = ocp_.soft()[i].row;
-      for (int side = 0; side < 2; ++side, ++row) {
-        for (int j = 0; j < kNx; ++j) {
-          if (c(j) != 0.0) visit(row, X(k + 1) + j, c(j));
-        }
-        visit(row, S(k + 1) + i, side == 0 ? -1.0 : 1.0);
-      }
-    }
-  }
-  // Increment rows u_k - u_{k-1}, k >= 1.
+  // Increment rows u_k - u_{k-1}, k >= 1, on the axes that have them.
+  int row = first_increment_row();
   for (int k = 1; k < N(); ++k) {
-    for (int j = 0; j < kNu; ++j, ++row) {
+    for (int j : increment_axes_) {
       visit(row, U(k) + j, 1.0);
-      visit(row, U(k - 1) + j, -1.0);
+      visit(row++, U(k - 1) + j, -1.0);
     }
   }
 }
@@ -215,16 +226,20 @@ void MultipleShootingNlp::VisitHessianStructure(Visit visit) const {
     if (k >= 1) {
       for (int j = 0; j < kNu; ++j) visit(U(k) + j, U(k - 1) + j);
     }
-    for (int j = 0; j < kNx; ++j) visit(X(k + 1) + j, X(k + 1) + j);
-    for (int i = 0; i < kNs; ++i) visit(S(k + 1) + i, S(k + 1) + i);
+    for (const auto& [a, b] : state_cost_pattern_) visit(W(k + 1) + a, W(k + 1) + b);
+    for (int i = 0; i < kNs; ++i) {
+      visit(SHi(k + 1) + i, SHi(k + 1) + i);
+      visit(SLo(k + 1) + i, SLo(k + 1) + i);
+    }
   }
   if (hessian_ != HessianMode::kExact) return;
   for (int k = 0; k < N(); ++k) {
-    // z = (x_k, u_k) in increasing variable index; x_0 is data, so stage 0 has u_0 only.
-    int z[kNx + kNu];
+    // z = ((w, s_hi, s_lo)_k, u_k) in increasing variable index; x_0 is data, so stage 0 has
+    // u_0 only.
+    int z[3 * kNs + kNu];
     int nz = 0;
     if (k >= 1) {
-      for (int j = 0; j < kNx; ++j) z[nz++] = X(k) + j;
+      for (int c = 0; c < 3 * kNs; ++c) z[nz++] = W(k) + c;
     }
     for (int j = 0; j < kNu; ++j) z[nz++] = U(k) + j;
     for (int a = 0; a < nz; ++a) {
@@ -262,8 +277,17 @@ void MultipleShootingNlp::AddCurvature(int k, const double* lambda, double* valu
     ocp_.StepWithJacobian(zp.head<kNx>(), zp.tail<kNu>(), input_.image_drift_pxps, &jp);
     h.col(j) = -(lam.transpose() * jp - lam_j).transpose() / step;
   }
-  for (int a = first; a < kNx + kNu; ++a) {
-    for (int b = first; b <= a; ++b) values[(*cursor)++] = 0.5 * (h(a, b) + h(b, a));
+  // Back to the variables: x_k = M (w, s_hi, s_lo)_k is linear, so the curvature there is
+  // T' h T with T = diag(M, I).
+  Eigen::Matrix<double, kNx + kNu, 3 * kNs + kNu> t =
+      Eigen::Matrix<double, kNx + kNu, 3 * kNs + kNu>::Zero();
+  t.topLeftCorner<kNx, 3 * kNs>() = state_map_;
+  t.bottomRightCorner<kNu, kNu>().setIdentity();
+  const Eigen::Matrix<double, kNx + kNu, kNx + kNu> sym = 0.5 * (h + h.transpose());
+  const Eigen::Matrix<double, 3 * kNs + kNu, 3 * kNs + kNu> hz = t.transpose() * sym * t;
+  const int first_z = k >= 1 ? 0 : 3 * kNs;
+  for (int a = first_z; a < 3 * kNs + kNu; ++a) {
+    for (int b = first_z; b <= a; ++b) values[(*cursor)++] = hz(a, b);
   }
 }
 
@@ -281,9 +305,14 @@ void MultipleShootingNlp::HessianValues(const double* x, double obj_factor,
       for (int j = 0; j < kNu; ++j) values[e++] = -obj_factor * 2.0 * s(j);
     }
     const StateVec& q = ocp_.StateWeight(k + 1);
-    for (int j = 0; j < kNx; ++j) values[e++] = obj_factor * 2.0 * q(j);
+    for (const auto& [a, b] : state_cost_pattern_) {
+      values[e++] = obj_factor * 2.0 * (q.array() * state_map_.col(a).array() *
+                                        state_map_.col(b).array()).sum();
+    }
     for (int i = 0; i < kNs; ++i) {
-      values[e++] = obj_factor * 2.0 * Ocp::SoftWeight(i, input_) * ocp_.soft()[i].l2;
+      const double price = obj_factor * 2.0 * Ocp::SoftWeight(i, input_) * ocp_.soft()[i].l2;
+      values[e++] = price;  // s_hi
+      values[e++] = price;  // s_lo
     }
   }
   if (hessian_ != HessianMode::kExact) return;
@@ -299,8 +328,7 @@ void MultipleShootingNlp::ColdStart(double* x) const {
   for (int k = 0; k < N(); ++k) {
     Eigen::Map<InputVec>(x + U(k)) = u;
     xs = ocp_.Step(xs, u, input_.image_drift_pxps);
-    Eigen::Map<StateVec>(x + X(k + 1)) = xs;
-    for (int i = 0; i < kNs; ++i) x[S(k + 1) + i] = ocp_.soft()[i].Violation(xs);
+    SetState(x, k + 1, xs);
   }
 }
 
@@ -312,10 +340,7 @@ void MultipleShootingNlp::Resimulate(double* x) const {
     InputBox(k, &lo, &hi);
     u = u.cwiseMax(lo).cwiseMin(hi);
     xs = ocp_.Step(xs, u, input_.image_drift_pxps);
-    Eigen::Map<StateVec>(x + X(k + 1)) = xs;
-    for (int i = 0; i < kNs; ++i) {
-      x[S(k + 1) + i] = std::max(x[S(k + 1) + i], ocp_.soft()[i].Violation(xs));
-    }
+    SetState(x, k + 1, xs);
   }
 }
 
@@ -327,8 +352,10 @@ void MultipleShootingNlp::ShiftVariables(const double* previous, double* shifted
 void MultipleShootingNlp::ShiftConstraintMultipliers(const double* previous, double* shifted,
                                                      double stages) const {
   ShiftBlocks(previous, shifted, 0, kNx, N(), stages);
-  ShiftBlocks(previous, shifted, kNx * N(), 2 * kNs, N(), stages);
-  if (N() > 1) ShiftBlocks(previous, shifted, kNx * N() + 2 * kNs * N(), kNu, N() - 1, stages);
+  const int axes = static_cast<int>(increment_axes_.size());
+  if (N() > 1 && axes > 0) {
+    ShiftBlocks(previous, shifted, first_increment_row(), axes, N() - 1, stages);
+  }
 }
 
 void MultipleShootingNlp::Extract(const double* x, MpcSolution* solution) const {

@@ -128,8 +128,9 @@ double CeresIncrementExcessL2(const MpcProblem& problem) {
 const std::vector<BackendDifference>& BackendDifferences() {
   static const std::vector<BackendDifference> list = {
       {"soft constraints: l1 v + l2 v^2 of the violation v",
-       "slack variable s >= 0 per row and stage, c x - s <= upper, c x + s >= lower; the price "
-       "is exact",
+       "per stage the state written as its soft values c x = w + s_hi - s_lo, w inside [lower, "
+       "upper] and slacks s_hi, s_lo >= 0 each priced: variable bounds, no rows; the price is "
+       "exact",
        "residual sqrt(l2) v only: the L1 term is not smooth at v = 0, which least squares "
        "cannot hold, so a violated constraint is priced l2 v^2 alone",
        "same optimum while no soft constraint is violated; with one violated Ceres's plan "

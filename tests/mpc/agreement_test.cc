@@ -306,7 +306,7 @@ TEST(BackendAgreement, UnconstrainedFirstInputIsTheRiccatiInput) {
 }
 
 // KKT at an active pan bound, on the multiple-shooting NLP the Ipopt backend solves: the
-// primal point is rebuilt from the Ipopt plan (slacks = violations), the active set read off
+// primal point is rebuilt from the Ipopt plan (SetState: slacks = violations), the active set read off
 // it, and the multipliers found by least squares on the stationarity condition.
 TEST(BackendAgreement, KktHoldsWithOneActivePanBound) {
   MpcProblem p = Problem(10);
@@ -325,10 +325,7 @@ TEST(BackendAgreement, KktHoldsWithOneActivePanBound) {
   int pan_active_stages = 0;
   for (int k = 0; k < p.horizon; ++k) {
     Eigen::Map<InputVec>(x.data() + MultipleShootingNlp::U(k)) = sol.inputs[k];
-    Eigen::Map<StateVec>(x.data() + MultipleShootingNlp::X(k + 1)) = sol.states[k + 1];
-    for (int i = 0; i < kNs; ++i) {
-      x[MultipleShootingNlp::S(k + 1) + i] = nlp.ocp().soft()[i].Violation(sol.states[k + 1]);
-    }
+    nlp.SetState(x.data(), k + 1, sol.states[k + 1]);
     if (sol.states[k + 1](3) > p.limits.pan_max_rad - 1e-6) ++pan_active_stages;
   }
   ASSERT_GT(pan_active_stages, 0) << "the pan bound must be reached";
@@ -350,7 +347,7 @@ TEST(BackendAgreement, KktHoldsWithOneActivePanBound) {
   constexpr double kActive = 1e-6;
   std::vector<Eigen::VectorXd> columns;
   std::vector<bool> signed_multiplier;
-  std::vector<std::pair<int, int>> pan_rows;  // (multiplier index, stage)
+  std::vector<std::pair<int, int>> pan_rows;  // (multiplier index, stage) of the pan bound
   for (int r = 0; r < m; ++r) {
     // Ipopt's acceptable level: constraint violation to 1e-6.
     EXPECT_GE(g[r], gl[r] - 1e-6) << r;
@@ -361,20 +358,21 @@ TEST(BackendAgreement, KktHoldsWithOneActivePanBound) {
     } else if (g[r] > gu[r] - kActive) {
       columns.push_back(jac.row(r).transpose());
       signed_multiplier.push_back(true);
-      if (r >= kNx * p.horizon && r < kNx * p.horizon + 2 * kNs * p.horizon &&
-          (r - kNx * p.horizon) % (2 * kNs) == 2 * 3) {
-        pan_rows.emplace_back(static_cast<int>(columns.size()) - 1,
-                              (r - kNx * p.horizon) / (2 * kNs) + 1);
-      }
     } else if (g[r] < gl[r] + kActive) {
       columns.push_back(-jac.row(r).transpose());
       signed_multiplier.push_back(true);
     }
   }
+  constexpr int kPan = 3;  // Ocp::soft()'s pan range, a bound on the soft value w
   for (int v = 0; v < n; ++v) {
     if (x[v] > xu[v] - kActive) {
       columns.push_back(Eigen::VectorXd::Unit(n, v));
       signed_multiplier.push_back(true);
+      for (int k = 1; k <= p.horizon; ++k) {
+        if (v == MultipleShootingNlp::W(k) + kPan) {
+          pan_rows.emplace_back(static_cast<int>(columns.size()) - 1, k);
+        }
+      }
     } else if (x[v] < xl[v] + kActive) {
       columns.push_back(-Eigen::VectorXd::Unit(n, v));
       signed_multiplier.push_back(true);
@@ -396,11 +394,11 @@ TEST(BackendAgreement, KktHoldsWithOneActivePanBound) {
       EXPECT_GE(mu(c), -1e-6) << "multiplier " << c;
     }
   }
-  // The pan rows' multipliers: where the bound holds (no violation), positive (it really
+  // The pan bounds' multipliers: where the bound holds (no violation), positive (it really
   // holds the plan back) and below the L1 price (the exact penalty keeps the slack at zero);
   // where the marginal value exceeds the price (the terminal stage, weighted 5x), the slack
   // is positive and the multiplier is its marginal price l1 + 2 l2 v.
-  const SoftConstraint& pan = nlp.ocp().soft()[3];
+  const SoftConstraint& pan = nlp.ocp().soft()[kPan];
   int held = 0;
   for (auto [c, k] : pan_rows) {
     const double v = pan.Violation(sol.states[k]);

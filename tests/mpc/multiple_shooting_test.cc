@@ -28,9 +28,13 @@ std::vector<double> RandomPoint(const MultipleShootingNlp& nlp, std::mt19937* rn
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int k = 0; k < nlp.N(); ++k) {
     for (int j = 0; j < kNu; ++j) x[MultipleShootingNlp::U(k) + j] += 0.1 * u(*rng);
-    for (int j = 0; j < 3; ++j) x[MultipleShootingNlp::X(k + 1) + j] += 5.0 * u(*rng);
-    for (int j = 3; j < kNx; ++j) x[MultipleShootingNlp::X(k + 1) + j] += 0.05 * u(*rng);
-    for (int i = 0; i < kNs; ++i) x[MultipleShootingNlp::S(k + 1) + i] += 0.5 + 0.5 * u(*rng);
+    for (int j = 0; j < 3; ++j) x[MultipleShootingNlp::W(k + 1) + j] += 5.0 * u(*rng);
+    for (int j = 3; j < kNx; ++j) x[MultipleShootingNlp::W(k + 1) + j] += 0.05 * u(*rng);
+    for (int i = 0; i < kNs; ++i) {  // both slacks raised alike: the state stays put
+      const double raise = 0.5 + 0.5 * u(*rng);
+      x[MultipleShootingNlp::SHi(k + 1) + i] += raise;
+      x[MultipleShootingNlp::SLo(k + 1) + i] += raise;
+    }
   }
   return x;
 }
@@ -202,10 +206,15 @@ TEST(MultipleShootingNlp, ResimulatedShiftSatisfiesDynamicsAndBounds) {
     EXPECT_GE(x[i], xl[i]) << "variable " << i;
     EXPECT_LE(x[i], xu[i]) << "variable " << i;
   }
-  // Soft rows c x - s <= upper and c x + s >= lower hold with the raised slacks.
-  for (int r = kNx * nlp.N(); r < kNx * nlp.N() + 2 * kNs * nlp.N(); ++r) {
-    EXPECT_GE(g[r], gl[r] - 1e-9) << "row " << r;
-    EXPECT_LE(g[r], gu[r] + 1e-9) << "row " << r;
+  // The soft values hold the re-simulated states, the slacks their violations.
+  for (int k = 1; k <= nlp.N(); ++k) {
+    for (int i = 0; i < kNs; ++i) {
+      const SoftConstraint& c = nlp.ocp().soft()[i];
+      const double y = x[MultipleShootingNlp::W(k) + i] + x[MultipleShootingNlp::SHi(k) + i] -
+                       x[MultipleShootingNlp::SLo(k) + i];
+      EXPECT_NEAR(x[MultipleShootingNlp::SHi(k) + i], std::max(0.0, y - c.upper), 1e-12);
+      EXPECT_NEAR(x[MultipleShootingNlp::SLo(k) + i], std::max(0.0, c.lower - y), 1e-12);
+    }
   }
   for (int k = 1; k < nlp.N(); ++k) {  // feasible inputs are kept as they were
     for (int j = 0; j < kNu; ++j) {
@@ -217,10 +226,10 @@ TEST(MultipleShootingNlp, ResimulatedShiftSatisfiesDynamicsAndBounds) {
   }
 }
 
-// SpeedIncrements::kPriced removes exactly the in-horizon speed increment rows' bounds: the
-// first input's box (variable bounds), the other axes' increments, the dynamics and the soft
-// rows are those of kHard.
-TEST(MultipleShootingNlp, PricedSpeedIncrementsUnboundOnlyTheSpeedRows) {
+// SpeedIncrements::kPriced removes exactly the in-horizon speed increment rows (an unbounded
+// row would still cost Ipopt two KKT dimensions): the first input's box (variable bounds), the
+// other axes' increments, the dynamics and the soft bounds are those of kHard.
+TEST(MultipleShootingNlp, PricedSpeedIncrementsDropOnlyTheSpeedRows) {
   std::mt19937 rng(23);
   const MpcInput in = RandomInput(&rng);
   MpcProblem hard_p = SmallProblem(6), priced_p = SmallProblem(6);
@@ -229,28 +238,30 @@ TEST(MultipleShootingNlp, PricedSpeedIncrementsUnboundOnlyTheSpeedRows) {
   MultipleShootingNlp priced(priced_p, HessianMode::kGaussNewton);
   hard.SetInput(in);
   priced.SetInput(in);
+  EXPECT_EQ(hard.increment_axes(), (std::vector<int>{0, 1, 2, 3}));
+  EXPECT_EQ(priced.increment_axes(), (std::vector<int>{1, 2, 3}));
   const int n = hard.num_variables(), m = hard.num_constraints();
-  ASSERT_EQ(priced.num_constraints(), m);
-  std::vector<double> hxl(n), hxu(n), hgl(m), hgu(m), pxl(n), pxu(n), pgl(m), pgu(m);
+  ASSERT_EQ(priced.num_variables(), n);
+  ASSERT_EQ(priced.num_constraints(), m - (hard.N() - 1));
+  const int mp = priced.num_constraints();
+  std::vector<double> hxl(n), hxu(n), hgl(m), hgu(m), pxl(n), pxu(n), pgl(mp), pgu(mp);
   hard.Bounds(hxl.data(), hxu.data(), hgl.data(), hgu.data());
   priced.Bounds(pxl.data(), pxu.data(), pgl.data(), pgu.data());
   EXPECT_EQ(hxl, pxl);
   EXPECT_EQ(hxu, pxu);
-  const int first_increment_row = kNx * hard.N() + 2 * kNs * hard.N();
-  int unbounded = 0;
+  // Row by row: the priced problem's rows are the hard one's without the speed rows.
+  int rp = 0;
   for (int r = 0; r < m; ++r) {
-    const bool speed_row = r >= first_increment_row && (r - first_increment_row) % kNu == 0;
-    if (speed_row) {
+    const int first = hard.first_increment_row();
+    if (r >= first && (r - first) % kNu == 0) {
       EXPECT_LT(hgu[r], 1.0) << "row " << r;  // a finite limit in kHard (accel * dt)
-      EXPECT_LE(pgl[r], -1e19) << "row " << r;
-      EXPECT_GE(pgu[r], 1e19) << "row " << r;
-      ++unbounded;
-    } else {
-      EXPECT_EQ(hgl[r], pgl[r]) << "row " << r;
-      EXPECT_EQ(hgu[r], pgu[r]) << "row " << r;
+      continue;
     }
+    EXPECT_EQ(hgl[r], pgl[rp]) << "row " << r;
+    EXPECT_EQ(hgu[r], pgu[rp]) << "row " << r;
+    ++rp;
   }
-  EXPECT_EQ(unbounded, hard.N() - 1);
+  EXPECT_EQ(rp, mp);
 }
 
 TEST(ShiftBlocks, MovesBlendsAndHoldsTheLastBlock) {
