@@ -76,10 +76,10 @@ class MultipleShootingNlp final {
   void ShiftVariables(const double* previous, double* shifted, double stages) const;
   // Makes a shifted plan a start that satisfies every equality and every variable bound: each
   // input clamped into its box (the first one's moves with the last command), the states
-  // re-simulated from the current x0 (SetState). Shifted
-  // unchanged, the plan starts from the previous x0's prediction: a dynamics residual of a few
-  // px at stage 1, and a first input up to 0.36 m/s outside its new box, which Ipopt's bound
-  // push turns into a residual of its own.
+  // re-simulated from the current x0 and written with SetState. Shifted unchanged, the plan
+  // starts from the previous x0's prediction: a dynamics residual of a few px at stage 1, and a
+  // first input up to 0.36 m/s outside its new box, which Ipopt's bound push turns into a
+  // residual of its own.
   void Resimulate(double* x) const;
   void ShiftConstraintMultipliers(const double* previous, double* shifted, double stages) const;
 
