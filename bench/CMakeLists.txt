@@ -13,3 +13,13 @@ target_link_libraries(perception_bench PRIVATE pantilt::renderer benchmark::benc
                       pantilt_warnings)
 add_executable(drivers_bench drivers_bench.cc)
 target_link_libraries(drivers_bench PRIVATE pantilt::drivers_emulator benchmark::benchmark pantilt_warnings)
+
+# LD_PRELOAD shim timing every MUMPS call by phase (see its header); built where MUMPS's C
+# header is (it comes with Ipopt's development package).
+find_path(DMUMPS_C_INCLUDE_DIR dmumps_c.h PATH_SUFFIXES MUMPS)
+if(DMUMPS_C_INCLUDE_DIR)
+  add_library(mumps_call_timer MODULE mumps_call_timer.cc)
+  target_include_directories(mumps_call_timer PRIVATE ${DMUMPS_C_INCLUDE_DIR})
+  target_link_libraries(mumps_call_timer PRIVATE ${CMAKE_DL_LIBS} pantilt_warnings)
+  set_target_properties(mumps_call_timer PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+endif()
