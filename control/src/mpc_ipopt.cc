@@ -206,7 +206,8 @@ class IpoptSolver final : public MpcSolver {
     // stalls the next solve: measured, every later solve then missed its deadline too).
     app_->Options()->SetNumericValue("mu_init", warm ? next_warm_mu_ : 0.1);
     // Re-optimizing reuses the application, its options and the TNLP; MUMPS's symbolic
-    // analysis is still redone in every solve (8 % of the time, measured: MPC README).
+    // analysis is still redone in every solve (about 240 us at N = 20, a tenth of a typical
+    // solve: MPC README, "A smaller KKT system").
     const Ipopt::ApplicationReturnStatus rs =
         optimized_once_ ? app_->ReOptimizeTNLP(tnlp_) : app_->OptimizeTNLP(tnlp_);
     optimized_once_ = true;
