@@ -41,6 +41,9 @@ MultipleShootingNlp::MultipleShootingNlp(const MpcProblem& problem, HessianMode 
   }
   soft_rows_inv_ = lu.inverse();
   state_map_ << soft_rows_inv_, soft_rows_inv_, -soft_rows_inv_;
+  stage_map_.setZero();
+  stage_map_.topLeftCorner<kNx, 3 * kNs>() = state_map_;
+  stage_map_.bottomRightCorner<kNu, kNu>().setIdentity();
   for (int a = 0; a < 3 * kNs; ++a) {
     for (int b = 0; b <= a; ++b) {
       if ((state_map_.col(a).array() != 0.0 && state_map_.col(b).array() != 0.0).any()) {
@@ -278,13 +281,10 @@ void MultipleShootingNlp::AddCurvature(int k, const double* lambda, double* valu
     h.col(j) = -(lam.transpose() * jp - lam_j).transpose() / step;
   }
   // Back to the variables: x_k = M (w, s_hi, s_lo)_k is linear, so the curvature there is
-  // T' h T with T = diag(M, I).
-  Eigen::Matrix<double, kNx + kNu, 3 * kNs + kNu> t =
-      Eigen::Matrix<double, kNx + kNu, 3 * kNs + kNu>::Zero();
-  t.topLeftCorner<kNx, 3 * kNs>() = state_map_;
-  t.bottomRightCorner<kNu, kNu>().setIdentity();
+  // T' h T.
   const Eigen::Matrix<double, kNx + kNu, kNx + kNu> sym = 0.5 * (h + h.transpose());
-  const Eigen::Matrix<double, 3 * kNs + kNu, 3 * kNs + kNu> hz = t.transpose() * sym * t;
+  const Eigen::Matrix<double, 3 * kNs + kNu, 3 * kNs + kNu> hz =
+      stage_map_.transpose() * sym * stage_map_;
   const int first_z = k >= 1 ? 0 : 3 * kNs;
   for (int a = first_z; a < 3 * kNs + kNu; ++a) {
     for (int b = first_z; b <= a; ++b) values[(*cursor)++] = hz(a, b);

@@ -118,6 +118,8 @@ class MultipleShootingNlp final {
   Eigen::Matrix<double, kNx, kNx> soft_rows_inv_;  // C^-1: x = C^-1 y
   // d x_k / d(w, s_hi, s_lo) = C^-1 [I, I, -I], and its sparsity (fixed by C alone).
   Eigen::Matrix<double, kNx, 3 * kNs> state_map_;
+  // T = diag(M, I): d(x_k, u_k) / d((w, s_hi, s_lo)_k, u_k), for the curvature blocks.
+  Eigen::Matrix<double, kNx + kNu, 3 * kNs + kNu> stage_map_;
   // Lower triangle of the state cost's Hessian in (w, s_hi, s_lo): M' Q M is non-zero where two
   // columns of M share a state.
   std::vector<std::pair<int, int>> state_cost_pattern_;
