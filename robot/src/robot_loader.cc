@@ -157,6 +157,7 @@ void ReadEstimation(ConfigSection s, RobotConfig* config, Reader& r) {
   r.Number(s, "height_prior_m", PANTILT_FIELD(controller.height.prior_height_m));
   r.Number(s, "height_prior_std_m", PANTILT_FIELD(controller.height.prior_height_std_m));
   r.Number(s, "tilt_zero_std_rad", PANTILT_FIELD(controller.height.vertical_offset_prior_std_rad));
+  r.Number(s, "tilt_zero_rad", PANTILT_FIELD(controller.height.vertical_offset_prior_mean_rad));
   s.RejectUnknownKeys();
 }
 

@@ -188,6 +188,10 @@ bool PersonHeightEstimator::Options::IsValid(std::string* error) const {
   if (!PositiveFinite(vertical_offset_prior_std_rad)) {
     return fail("vertical_offset_prior_std_rad must be > 0");
   }
+  if (!(std::isfinite(vertical_offset_prior_mean_rad) &&
+        std::abs(vertical_offset_prior_mean_rad) <= 0.2)) {
+    return fail("vertical_offset_prior_mean_rad must lie within [-0.2, 0.2]");
+  }
   if (!PositiveFinite(velocity_prior_std_mps)) return fail("velocity_prior_std_mps must be > 0");
   if (!PositiveFinite(window_s)) return fail("window_s must be > 0");
   if (!(std::isfinite(sample_period_s) && sample_period_s >= 0.0)) {
@@ -250,6 +254,8 @@ void PersonHeightEstimator::Reset() {
   estimate_.pixel_std_px = pixel_std_px_;
   estimate_.height_m = options_.prior_height_m;
   estimate_.height_std_m = options_.prior_height_std_m;
+  estimate_.vertical_offset_px = options_.camera.fy_px * options_.vertical_offset_prior_mean_rad;
+  estimate_.vertical_offset_std_px = options_.camera.fy_px * options_.vertical_offset_prior_std_rad;
   estimate_.accepted_height_m = options_.prior_height_m;
   estimate_.constraint = ConstraintFor(options_.prior_height_m, options_.mount_height_m);
 }
@@ -455,11 +461,11 @@ PersonHeightEstimator::Solution PersonHeightEstimator::InitialGuess() const {
   g.ground_m[0] = s.rig.x_m + distance_m * direction.x();
   g.ground_m[1] = s.rig.y_m + distance_m * direction.y();
   g.velocity_mps[0] = g.velocity_mps[1] = 0.0;
-  g.offset_px = 0.0;
+  g.offset_px = options_.camera.fy_px * options_.vertical_offset_prior_mean_rad;
   return g;
 }
 
-bool PersonHeightEstimator::SolveFrom(Solution* x, double* height_std_m, int* outliers,
+bool PersonHeightEstimator::SolveFrom(Solution* x, Spread* spread, int* outliers,
                                       double* residual_scale) const {
   const double t_ref = window_.back().t_s;
   ceres::Problem problem;
@@ -499,7 +505,8 @@ bool PersonHeightEstimator::SolveFrom(Solution* x, double* height_std_m, int* ou
                                         options_.prior_height_std_m),
                            nullptr, &x->height_m);
   problem.AddResidualBlock(
-      MakePrior<1>(Eigen::Matrix<double, 1, 1>(0.0),
+      MakePrior<1>(Eigen::Matrix<double, 1, 1>(options_.camera.fy_px *
+                                               options_.vertical_offset_prior_mean_rad),
                    options_.camera.fy_px * options_.vertical_offset_prior_std_rad),
       nullptr, &x->offset_px);
   if (options_.estimate_velocity) {
@@ -565,22 +572,31 @@ bool PersonHeightEstimator::SolveFrom(Solution* x, double* height_std_m, int* ou
   cov_options.num_threads = 1;
   ceres::Covariance covariance(cov_options);
   const std::vector<std::pair<const double*, const double*>> blocks = {
-      {&x->height_m, &x->height_m}};
-  double variance = std::numeric_limits<double>::quiet_NaN();
+      {&x->height_m, &x->height_m}, {&x->offset_px, &x->offset_px}};
+  double height_var = std::numeric_limits<double>::quiet_NaN();
+  double offset_var = std::numeric_limits<double>::quiet_NaN();
   if (covariance.Compute(blocks, &problem)) {
-    covariance.GetCovarianceBlock(&x->height_m, &x->height_m, &variance);
+    covariance.GetCovarianceBlock(&x->height_m, &x->height_m, &height_var);
+    covariance.GetCovarianceBlock(&x->offset_px, &x->offset_px, &offset_var);
   }
-  // Without a covariance the window says nothing we can trust: report the prior's spread.
-  *height_std_m = (std::isfinite(variance) && variance >= 0.0) ? std::sqrt(variance)
-                                                               : options_.prior_height_std_m;
+  // Without a covariance the window says nothing we can trust: report the priors' spread.
+  auto std_or = [](double var, double prior_std) {
+    return std::isfinite(var) && var >= 0.0 ? std::sqrt(var) : prior_std;
+  };
+  spread->height_m = std_or(height_var, options_.prior_height_std_m);
+  spread->offset_px =
+      std_or(offset_var, options_.camera.fy_px * options_.vertical_offset_prior_std_rad);
   // Errors no residual shows (encoder quantisation, the latency interpolation, the walker model's
   // bias over a turn): a floor relative to the height.
   const double floor_m = options_.model_error_std_fraction * x->height_m;
-  *height_std_m = std::hypot(*height_std_m, floor_m);
+  spread->height_m = std::hypot(spread->height_m, floor_m);
   const int dof = summary.num_residuals_reduced - summary.num_effective_parameters_reduced;
   if (options_.scale_std_by_residuals && dof > 0) {
     const double scale = std::sqrt(2.0 * summary.final_cost / dof);
-    if (std::isfinite(scale) && scale > 1.0) *height_std_m *= scale;
+    if (std::isfinite(scale) && scale > 1.0) {
+      spread->height_m *= scale;
+      spread->offset_px *= scale;
+    }
   }
   return true;
 }
@@ -589,7 +605,7 @@ bool PersonHeightEstimator::Solve() {
   if (window_.empty()) return false;
   const double t_ref = window_.back().t_s;
   Marginalize(t_ref);
-  double height_std_m = 0.0;
+  Spread spread;
   int outliers = 0;
   double residual_scale = std::numeric_limits<double>::quiet_NaN();
   bool ok = false;
@@ -600,17 +616,17 @@ bool PersonHeightEstimator::Solve() {
     const double dt = t_ref - last_solution_t_s_;
     x.ground_m[0] += x.velocity_mps[0] * dt;
     x.ground_m[1] += x.velocity_mps[1] * dt;
-    ok = SolveFrom(&x, &height_std_m, &outliers, &residual_scale);
+    ok = SolveFrom(&x, &spread, &outliers, &residual_scale);
   }
   if (!ok) {
     x = InitialGuess();
-    ok = SolveFrom(&x, &height_std_m, &outliers, &residual_scale);
+    ok = SolveFrom(&x, &spread, &outliers, &residual_scale);
   }
   if (!ok) return false;
   last_solution_ = x;
   last_solution_t_s_ = t_ref;
   estimate_.pixel_std_px = pixel_std_px_;
-  Publish(x, height_std_m, outliers);
+  Publish(x, spread, outliers);
   if (options_.adapt_pixel_std && std::isfinite(residual_scale)) {
     // Halfway (in variance) towards what the residuals say, for the next solve.
     const double seen_px = pixel_std_px_ * residual_scale;
@@ -649,13 +665,15 @@ double PersonHeightEstimator::Baseline() const {
   return best;
 }
 
-void PersonHeightEstimator::Publish(const Solution& x, double height_std_m, int outliers) {
+void PersonHeightEstimator::Publish(const Solution& x, const Spread& spread, int outliers) {
+  const double height_std_m = spread.height_m;
   HeightEstimate& e = estimate_;
   e.solved = true;
   e.t_s = window_.back().t_s;
   e.height_m = x.height_m;
   e.height_std_m = height_std_m;
   e.vertical_offset_px = x.offset_px;
+  e.vertical_offset_std_px = spread.offset_px;
   e.person_m = Eigen::Vector2d(x.ground_m[0], x.ground_m[1]);
   e.person_velocity_mps = Eigen::Vector2d(x.velocity_mps[0], x.velocity_mps[1]);
   e.baseline_m = std::max(Baseline(), prior_baseline_m_);

@@ -72,6 +72,7 @@ struct HeightEstimate {
   // point would not be above the camera.
   std::optional<models::HeightConstraint> constraint;
   double vertical_offset_px = 0.0;
+  double vertical_offset_std_px = 0.0;  // from the same covariance, scaled like the height's
   Eigen::Vector2d person_m = Eigen::Vector2d::Zero();  // odometry frame, at t_s
   Eigen::Vector2d person_velocity_mps = Eigen::Vector2d::Zero();
   // Largest camera displacement within the window, or behind the marginalised prior.
@@ -106,6 +107,9 @@ class PersonHeightEstimator final {
     // geometry to about 3 m/rad of this (2 m away); large (an uncalibrated tilt): only the
     // robot's motion does.
     double vertical_offset_prior_std_rad = 0.01;
+    // The prior's mean, as an angle: the tilt zero a calibration found (the camera's pitch as
+    // built above what the tilt encoder reads, tilt_calibration.h); 0 for an uncalibrated rig.
+    double vertical_offset_prior_mean_rad = 0.0;
     // The reported std is scaled up by the fit's residual scale when the boxes are noisier than
     // pixel_std_px or the walker model does not fit (never scaled down).
     bool scale_std_by_residuals = true;
@@ -196,11 +200,14 @@ class PersonHeightEstimator final {
                               const Solution& now, std::vector<PriorRow>* rows) const;
   void FoldIntoPrior(const std::vector<PriorRow>& rows, const Vector6d& theta0, double t0);
   void MovePrior(double t_ref_s);
-  bool SolveFrom(Solution* x, double* height_std_m, int* outliers,
-                 double* residual_scale) const;
+  struct Spread {  // standard deviations of the solution
+    double height_m = 0.0;
+    double offset_px = 0.0;
+  };
+  bool SolveFrom(Solution* x, Spread* spread, int* outliers, double* residual_scale) const;
   double Baseline() const;
   bool RigAt(double t_s, models::RigPose<double>* rig) const;
-  void Publish(const Solution& x, double height_std_m, int outliers);
+  void Publish(const Solution& x, const Spread& spread, int outliers);
 
   Options options_;
   std::deque<HeightSample> window_;
