@@ -2,8 +2,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <istream>
 #include <limits>
 #include <ostream>
+#include <sstream>
+#include <stdexcept>
 
 namespace pantilt::robot {
 namespace {
@@ -12,6 +16,15 @@ void Put(std::ostream& out, double x) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.6f", x);
   out << (std::isfinite(x) ? buf : "nan");
+}
+
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream in(line);
+  std::string field;
+  while (std::getline(in, field, ',')) fields.push_back(field);
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
 }
 
 }  // namespace
@@ -100,6 +113,55 @@ void WriteTraceCsv(const std::vector<TraceRow>& rows, std::ostream& out) {
     }
     out << '\n';
   }
+}
+
+std::vector<control::Observation> ReadTraceObservations(std::istream& in,
+                                                        const std::string& source) {
+  std::string line;
+  if (!std::getline(in, line)) throw std::runtime_error(source + ": empty, no header line");
+  const std::vector<std::string> header = SplitCsvLine(line);
+  auto column = [&](const std::string& name) {
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (header[i] == name) return i;
+    }
+    throw std::runtime_error(source + ": no column '" + name + "' (not a trace.csv?)");
+  };
+  const std::size_t t = column("t"), u = column("u_px"), v = column("v_px"),
+                    v2 = column("v2_px"), valid = column("valid"), alpha = column("alpha_rad"),
+                    beta = column("beta_rad"), x = column("robot_x_m"), y = column("robot_y_m"),
+                    theta = column("robot_theta_rad"), lost = column("target_lost");
+  std::vector<control::Observation> out;
+  for (int line_no = 2; std::getline(in, line); ++line_no) {
+    if (line.empty()) continue;
+    const std::vector<std::string> f = SplitCsvLine(line);
+    if (f.size() != header.size()) {
+      throw std::runtime_error(source + ":" + std::to_string(line_no) + ": " +
+                               std::to_string(f.size()) + " fields, the header has " +
+                               std::to_string(header.size()));
+    }
+    auto number = [&](std::size_t i) {
+      char* end = nullptr;
+      const double value = std::strtod(f[i].c_str(), &end);
+      if (f[i].empty() || end == nullptr || *end != '\0') {
+        throw std::runtime_error(source + ":" + std::to_string(line_no) + ": column '" +
+                                 header[i] + "': '" + f[i] + "' is not a number");
+      }
+      return value;
+    };
+    control::Observation o;
+    o.t_s = number(t);
+    o.u_px = number(u);
+    o.v_px = number(v);
+    o.v2_px = number(v2);
+    o.valid = number(valid) != 0.0 && number(lost) == 0.0;
+    o.alpha_rad = number(alpha);
+    o.beta_rad = number(beta);
+    o.odom_x_m = number(x);
+    o.odom_y_m = number(y);
+    o.odom_theta_rad = number(theta);
+    out.push_back(o);
+  }
+  return out;
 }
 
 }  // namespace pantilt::robot

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <iosfwd>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -50,5 +51,12 @@ TraceRow ObservedTraceRow(const RobotConfig& config, const control::Observation&
 // The columns are fixed but for the trailing other<i>_x_m, other<i>_y_m pairs, one per entry of
 // the first row's others_m.
 void WriteTraceCsv(const std::vector<TraceRow>& rows, std::ostream& out);
+
+// What the controller saw at each step of a trace.csv (the box, its validity, the encoders and
+// the pose), by column name; a step with the lost-target behaviour is marked invalid (its box
+// was a prediction). Throws std::runtime_error naming `source`, the line and the column of the
+// first malformed field.
+std::vector<control::Observation> ReadTraceObservations(std::istream& in,
+                                                        const std::string& source);
 
 }  // namespace pantilt::robot
