@@ -32,6 +32,7 @@ target_sources(pantilt_control PRIVATE
   src/estimation/person_predictor.cc
   src/estimation/image_drift_estimator.cc
   src/estimation/person_height_estimator.cc
+  src/estimation/tilt_calibration.cc
   src/internal/solver_logging.cc)
 target_include_directories(pantilt_control PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(pantilt_control PUBLIC Ceres::ceres PRIVATE spdlog::spdlog)
