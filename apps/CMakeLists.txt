@@ -52,6 +52,11 @@ target_link_libraries(follow_robot PRIVATE pantilt::robot pantilt::perception pa
                       CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json pantilt_warnings)
 add_dependencies(follow_robot dxl_bus_emulator)
 
+# Offline tools a robot runs too: the robot layer, never the simulator.
+add_executable(calibrate_tilt calibrate_tilt.cc)
+target_link_libraries(calibrate_tilt PRIVATE pantilt::robot pantilt_cli CLI11::CLI11 spdlog::spdlog
+                      nlohmann_json::nlohmann_json pantilt_warnings)
+
 # Plot scripts travel with the programs so build/bin is self-contained.
 foreach(script plot_follow.py plot_compare.py plot_tune.py)
   configure_file(${script} ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/${script} COPYONLY)

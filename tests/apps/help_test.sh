@@ -13,7 +13,7 @@ checked=0
 fail() { echo "FAIL $*" >&2; failures=$((failures + 1)); }
 
 programs=(follow_sim follow_compare follow_tune follow_soak follow_robot follow_faults follow_track
-          follow_eval follow_bench dxl_tool dxl_bus_emulator)
+          follow_eval follow_bench dxl_tool dxl_bus_emulator calibrate_tilt)
 
 # Every executable apps/ builds must be in the table.
 while read -r built; do

@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "pantilt/control/estimation/tilt_calibration.h"
+#include "pantilt/robot/trace.h"
 #include "pantilt/sim/closed_loop.h"
 #include "pantilt/sim/controller_factory.h"
 #include "pantilt/sim/scenario_loader.h"
@@ -99,6 +102,44 @@ TEST(EstimationInTheLoop, ATiltToleranceBelowTheRigsErrorIsOverconfident) {
   };
   EXPECT_GE(covered("0.01"), 0.9);
   EXPECT_LT(covered("0.005"), 0.7);
+}
+
+// The tilt calibration procedure end to end, as calibrate_tilt runs it: the outdoor rig with its
+// camera pitched 0.01 rad against the encoder watches a standing 1.7 m person; the trace gives
+// the tilt zero; outdoor with that zero and its std as the rig's tilt tolerance is confident and
+// right within a few seconds, where the hand-levelled tolerance (0.01 rad) keeps 1.8 m all run.
+TEST(EstimationInTheLoop, ACalibratedTiltZeroGivesTheOutdoorHeight) {
+  const Scenario bench = LoadScenario(
+      "static", {"duration_s=10", "camera.width_px=1920", "camera.height_px=1080",
+                 "camera.fx_px=1000", "target.H_px=300", "person.height_m=1.7",
+                 "sensor.model=noisy", "sensor.noise_px=3", "sensor.latency_s=0.05",
+                 "world.tilt_zero_error_rad=0.01"});
+  auto servo = MakeController("servo", bench);
+  std::stringstream csv;
+  robot::WriteTraceCsv(RunClosedLoop(bench, *servo, RunOptions{}).rows, csv);
+  control::estimation::TiltCalibrationOptions known;
+  known.person_height_m = 1.7;
+  const control::estimation::TiltCalibration c = control::estimation::CalibrateTiltZero(
+      bench.controller.height, known, robot::ReadTraceObservations(csv, "trace.csv"));
+  ASSERT_TRUE(c.ok) << c.why_not;
+  EXPECT_NEAR(c.tilt_zero_rad, 0.01, 2.0 * c.tilt_zero_std_rad);
+
+  auto outdoor = [](double tilt_zero_rad, double std_rad) {
+    const Scenario s = LoadScenario(
+        "outdoor", {"duration_s=20", "person.height_m=1.7", "world.tilt_zero_error_rad=0.01",
+                    "controller.estimation.height=true",
+                    "controller.estimation.tilt_zero_rad=" + std::to_string(tilt_zero_rad),
+                    "controller.estimation.tilt_zero_std_rad=" + std::to_string(std_rad)});
+    auto c = MakeController("servo", s);
+    return RunClosedLoop(s, *c, RunOptions{}).metrics;
+  };
+  const Metrics calibrated = outdoor(c.tilt_zero_rad, c.tilt_zero_std_rad);
+  EXPECT_LE(calibrated.height_within_5pct_s, 10.0);
+  EXPECT_GE(calibrated.height_covered_fraction, 0.9);
+  EXPECT_NEAR(calibrated.person_height_applied_m, 1.7, 0.05 * 1.7);
+  const Metrics levelled = outdoor(0.0, 0.01);
+  EXPECT_TRUE(std::isnan(levelled.height_within_5pct_s));
+  EXPECT_DOUBLE_EQ(levelled.person_height_applied_m, 1.8);
 }
 
 TEST(EstimationInTheLoop, DriftFeedForwardCutsTheServoLawsLag) {
