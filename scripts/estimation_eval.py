@@ -16,7 +16,8 @@ call, and tabulates OUT/compare/runs/*/*/seed*/summary.json into OUT/estimation_
     estimated height, the true height given to the controller from the start (the oracle: what
     height estimation can reach at best) and the estimated height with drift feed-forward.
 
---reuse DIR takes the runs of an earlier estimation_eval folder where it has them all (same
+--set KEY=VALUE (repeatable) is passed to every run, e.g. a rig whose camera is pitched against
+its encoder and the tilt zero calibrate_tilt found for it. --reuse DIR takes the runs of an earlier estimation_eval folder where it has them all (same
 binaries assumed), so a table can be added without rerunning the others.
 
 Usage (from the repository root, after building follow_sim and follow_compare):
@@ -214,8 +215,11 @@ def main():
     parser.add_argument("--tables", default="height,drift,lag",
                         help="which tables (and so which runs): height, drift, lag")
     parser.add_argument("--no-drift", action="store_true", help="the same as --tables height")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="scenario override for every run, e.g. a calibrated rig: "
+                        "world.tilt_zero_error_rad=0.01 controller.estimation.tilt_zero_rad=0.0104")
     parser.add_argument("--reuse", action="append", default=[],
-                        help="earlier estimation_eval folder whose runs are taken where complete")
+                        help="earlier estimation_eval folder whose runs are taken where complete (run with the same --set)")
     args = parser.parse_args()
     tables = {"height"} if args.no_drift else set(args.tables.split(","))
     if not tables <= {"height", "drift", "lag"}:
@@ -251,6 +255,8 @@ def main():
            os.path.join(args.out, "compare"), "--no-plots", "--no-progress"]
     for v in variants:
         cmd += ["--variant", v]
+    for o in args.set:
+        cmd += ["--set", o]
     if variants:
         print(" ".join(cmd), flush=True)
         rc = subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode
@@ -258,6 +264,8 @@ def main():
             sys.exit(f"estimation_eval: follow_compare failed ({rc})")
     report = [f"# Estimation in the loop\n\nseeds {args.seeds}; `applied`: the height behind the "
               "controller's lambdas (1.8 m until the estimator is confident).\n"]
+    if args.set:
+        report.append("Every run with --set " + " ".join(args.set) + ".\n")
     failures = []
     if "height" in tables:
         h_lines, h_fail = height_table(args.out, controllers, heights, seeds)
