@@ -271,6 +271,17 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
   if (s.sensor.model != SensorModel::kIdeal && s.sensor.latency_s < 0.5) {
     s.controller.height.box_latency_s = s.sensor.latency_s;
   }
+  // So is the noisy sensor's box noise (calibrate_tilt measures a real tracker's): the height
+  // estimator's floor, unless the file sets controller.estimation.pixel_std_px. Learnt from the
+  // residuals alone it comes out low, because the walker's path deviations absorb part of the
+  // noise, and the rest then reads as outliers (indoor: 2.0-2.3 px for 3 px, 12 % "outliers").
+  // The drift filter keeps its own measurement noise (its gate and rates are tuned with it).
+  const bool noise_given = root.Section("controller").Section("estimation").Has("pixel_std_px");
+  if (s.sensor.model == SensorModel::kNoisy && !noise_given &&
+      s.sensor.noise_px > s.controller.height.pixel_std_px) {
+    s.controller.height.pixel_std_px =
+        std::min(s.sensor.noise_px, s.controller.height.max_pixel_std_px);
+  }
   ConfigSection metrics = root.Section("metrics");
   s.settle_s = metrics.Number("settle_s", s.settle_s);
   metrics.RejectUnknownKeys();

@@ -142,6 +142,29 @@ TEST(EstimationInTheLoop, ACalibratedTiltZeroGivesTheOutdoorHeight) {
   EXPECT_DOUBLE_EQ(levelled.person_height_applied_m, 1.8);
 }
 
+// Issue 18: indoor with Ipopt, seed 2, a 1.7 m person was confident only at 11.55 s, with the
+// estimate within 1 % from 5 s: the box noise learnt from the residuals alone came out at 2.0-2.3
+// px for the tracker's 3 px (the walker's path deviations absorb part of it), and 12 % of the
+// boxes then counted as outliers, above max_outlier_fraction. With the tracker's noise as the
+// floor (the scenario loader's rule) it is confident and right at about 2 s.
+TEST(EstimationInTheLoop, IndoorIsConfidentEarlyWithTheTrackersNoise) {
+  auto run = [](const std::string& pixel_std_px) {
+    std::vector<std::string> o = {"duration_s=12", "person.height_m=1.7",
+                                  "controller.estimation.height=true"};
+    if (!pixel_std_px.empty()) o.push_back("controller.estimation.pixel_std_px=" + pixel_std_px);
+    const Scenario s = LoadScenario("indoor", o);
+    auto c = MakeController("mpc-ipopt", s, kUntimed);
+    RunOptions options;
+    options.seed = 2;  // follow_sim --seed 2
+    return RunClosedLoop(s, *c, options).metrics;
+  };
+  const Metrics tracker_noise = run("");
+  EXPECT_LE(tracker_noise.height_within_5pct_s, 5.0);
+  EXPECT_GE(tracker_noise.height_covered_fraction, 0.9);
+  const Metrics learnt_only = run("2");
+  EXPECT_FALSE(learnt_only.height_within_5pct_s <= 10.0) << learnt_only.height_within_5pct_s;
+}
+
 TEST(EstimationInTheLoop, DriftFeedForwardCutsTheServoLawsLag) {
   const RunResult plain = RunWith({}, "servo");
   const RunResult ff = RunWith({"controller.estimation.drift_feedforward=true"}, "servo");

@@ -48,6 +48,19 @@ TEST(ScenarioLoader, PaperCircleMatchesSectionIIIA) {
   EXPECT_EQ(LoadScenario("outdoor", {}).H_px, 300.0);
 }
 
+// The noisy sensor's box noise is known as its latency is, and is the height estimator's floor
+// (a file's own controller.estimation.pixel_std_px wins); below the default floor it stays.
+TEST(ScenarioLoader, TheNoisySensorsNoiseIsTheHeightEstimatorsFloor) {
+  EXPECT_DOUBLE_EQ(LoadScenario("indoor", {}).controller.height.pixel_std_px, 3.0);
+  EXPECT_DOUBLE_EQ(
+      LoadScenario("indoor", {"controller.estimation.pixel_std_px=2.5"}).controller.height.pixel_std_px,
+      2.5);
+  EXPECT_DOUBLE_EQ(LoadScenario("random-walk", {}).controller.height.pixel_std_px, 2.0);  // 1 px noise
+  EXPECT_DOUBLE_EQ(LoadScenario("line", {}).controller.height.pixel_std_px, 2.0);         // ideal
+  EXPECT_DOUBLE_EQ(LoadScenario("indoor", {"sensor.noise_px=40"}).controller.height.pixel_std_px,
+                   LoadScenario("indoor", {}).controller.height.max_pixel_std_px);
+}
+
 TEST(ScenarioLoader, UnknownKeyNamesFileLineAndDottedKey) {
   const std::string err = ErrorOf("name: x\ncamera:\n  fx_px: 300\n  fxx_px: 3\n");
   EXPECT_THAT(err, HasSubstr("test.yaml:4"));
