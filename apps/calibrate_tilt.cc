@@ -1,6 +1,7 @@
 // calibrate_tilt: the tilt zero of a rig from a trace of a person of known height standing in
 // front of it (control/estimation/tilt_calibration.h). Prints one JSON object on stdout; a trace
 // that cannot give the tilt zero is an error (exit 1) and prints nothing there.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -42,9 +43,9 @@ std::vector<control::Observation> ReadWindow(const Args& args) {
   return window;
 }
 
-std::string Fixed(double x) {
+std::string Fixed(double x, int digits) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.5f", x);
+  std::snprintf(buf, sizeof buf, "%.*f", digits, x);
   return buf;
 }
 
@@ -65,8 +66,12 @@ int Run(const Args& args) {
   j["outliers"] = c.outliers;
   j["pixel_std_px"] = c.pixel_std_px;
   j["distance_m"] = c.distance_m;
-  j["set"] = "controller.estimation.tilt_zero_rad=" + Fixed(c.tilt_zero_rad) +
-             " controller.estimation.tilt_zero_std_rad=" + Fixed(c.tilt_zero_std_rad);
+  // The box noise of a standing person's fit is the tracker's (no path deviations absorb it):
+  // the height estimator's floor, never below its default.
+  const double floor_px = std::max(c.pixel_std_px, rig.pixel_std_px);
+  j["set"] = "controller.estimation.tilt_zero_rad=" + Fixed(c.tilt_zero_rad, 5) +
+             " controller.estimation.tilt_zero_std_rad=" + Fixed(c.tilt_zero_std_rad, 5) +
+             " controller.estimation.pixel_std_px=" + Fixed(floor_px, 2);
   std::cout << j.dump(2) << '\n';
   return 0;
 }
