@@ -90,7 +90,9 @@ TEST(EstimationInTheLoop, TheServoLawTakesEveryConfidentEstimate) {
 // taller person farther away; the height estimator's prior on it
 // (controller.estimation.tilt_zero_std_rad) decides whether its std covers the error it causes.
 // Outdoor, 2.9 m away, 1.5 m person, a camera pitched 0.01 rad: a tolerance that covers the
-// error stays honest; half of it is confident at once and wrong (measured 0.42 covered).
+// error stays honest; half of it is confident at once and 4 % low, and its std covers the error
+// in 0.76 of the samples, short of the 0.9 target (0.42 before the tracker's 3 px became the
+// noise floor); 0.003 rad covers none.
 TEST(EstimationInTheLoop, ATiltToleranceBelowTheRigsErrorIsOverconfident) {
   auto covered = [](const std::string& tolerance_rad) {
     const Scenario s = LoadScenario(
@@ -101,7 +103,8 @@ TEST(EstimationInTheLoop, ATiltToleranceBelowTheRigsErrorIsOverconfident) {
     return RunClosedLoop(s, *c, RunOptions{}).metrics.height_covered_fraction;
   };
   EXPECT_GE(covered("0.01"), 0.9);
-  EXPECT_LT(covered("0.005"), 0.7);
+  EXPECT_LT(covered("0.005"), 0.9);
+  EXPECT_LT(covered("0.003"), 0.5);
 }
 
 // The tilt calibration procedure end to end, as calibrate_tilt runs it: the outdoor rig with its
