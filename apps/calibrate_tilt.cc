@@ -1,7 +1,6 @@
 // calibrate_tilt: the tilt zero of a rig from a trace of a person of known height standing in
 // front of it (control/estimation/tilt_calibration.h). Prints one JSON object on stdout; a trace
 // that cannot give the tilt zero is an error (exit 1) and prints nothing there.
-#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -66,12 +65,11 @@ int Run(const Args& args) {
   j["outliers"] = c.outliers;
   j["pixel_std_px"] = c.pixel_std_px;
   j["distance_m"] = c.distance_m;
-  // The box noise of a standing person's fit is the tracker's (no path deviations absorb it):
-  // the height estimator's floor, never below its default.
-  const double floor_px = std::max(c.pixel_std_px, rig.pixel_std_px);
+  // The box noise of a standing person's fit is the tracker's (no path deviations absorb it,
+  // and the estimator never learns it below the rig's floor): the height estimator's floor.
   j["set"] = "controller.estimation.tilt_zero_rad=" + Fixed(c.tilt_zero_rad, 5) +
              " controller.estimation.tilt_zero_std_rad=" + Fixed(c.tilt_zero_std_rad, 5) +
-             " controller.estimation.pixel_std_px=" + Fixed(floor_px, 2);
+             " controller.estimation.pixel_std_px=" + Fixed(c.pixel_std_px, 2);
   std::cout << j.dump(2) << '\n';
   return 0;
 }
