@@ -29,6 +29,8 @@ add_test(NAME follow_robot.links_no_simulator
 add_test(NAME follow_track_eval.end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/follow_track_eval_test.sh
                  $<TARGET_FILE_DIR:follow_track>)
+add_test(NAME calibrate_tilt.end_to_end
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/calibrate_tilt_test.sh $<TARGET_FILE_DIR:follow_sim>)
 # Every program's bad invocations (exit code, first stderr line, nothing left behind): seconds.
 add_test(NAME programs.bad_invocations
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad_invocations_test.sh $<TARGET_FILE_DIR:follow_sim>)
