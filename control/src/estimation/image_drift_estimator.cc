@@ -8,15 +8,18 @@
 #include <Eigen/LU>
 #include <ceres/jet.h>
 
+#include "internal/checks.h"
+
 namespace pantilt::control::estimation {
 namespace {
+
+using internal::PositiveFinite;
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 bool AllFinite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 
-bool PositiveFinite(double x) { return std::isfinite(x) && x > 0.0; }
 
 constexpr double kInnovationDof = 3.0;
 

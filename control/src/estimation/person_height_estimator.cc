@@ -12,12 +12,14 @@
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
 
+#include "internal/checks.h"
 #include "internal/solver_logging.h"
 
 namespace pantilt::control::estimation {
 namespace {
 
-bool PositiveFinite(double x) { return std::isfinite(x) && x > 0.0; }
+using internal::PositiveFinite;
+
 
 models::CameraMount Mount(const PersonHeightEstimator::Options& o) {
   return {o.mount_height_m, o.mount_offsets};

@@ -4,10 +4,13 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "internal/checks.h"
+
 namespace pantilt::control::estimation {
 namespace {
 
-bool PositiveFinite(double x) { return std::isfinite(x) && x > 0.0; }
+using internal::PositiveFinite;
+
 
 constexpr int kMaxPasses = 12;  // the noise estimate halves its distance to the truth per pass
 
