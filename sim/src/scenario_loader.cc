@@ -272,9 +272,10 @@ Scenario ParseScenario(ConfigSection root, const std::string& source) {
     s.controller.height.box_latency_s = s.sensor.latency_s;
   }
   // So is the noisy sensor's box noise (calibrate_tilt measures a real tracker's): the height
-  // estimator's floor, unless the file sets controller.estimation.pixel_std_px. Learnt from the
-  // residuals alone it comes out low, because the walker's path deviations absorb part of the
-  // noise, and the rest then reads as outliers (indoor: 2.0-2.3 px for 3 px, 12 % "outliers").
+  // estimator's floor, unless the file sets controller.estimation.pixel_std_px. The estimator
+  // learns the noise from its residuals too, but starts from the floor and moves halfway per
+  // solve, so its first confident solves would assume too little (without the floor: indoor's
+  // worst coverage 0.92 against 0.99, and an outdoor servo run confidently 6 % high).
   // The drift filter keeps its own measurement noise (its gate and rates are tuned with it).
   const bool noise_given = root.Section("controller").Section("estimation").Has("pixel_std_px");
   if (s.sensor.model == SensorModel::kNoisy && !noise_given &&

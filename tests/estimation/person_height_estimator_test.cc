@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
@@ -382,6 +384,35 @@ TEST(PersonHeightEstimator, SmoothPathStandingRobotStaysAtThePrior) {
   EXPECT_LT(r.max_abs_deviation_from_prior_m, 0.08);
   EXPECT_GT(r.final_estimate.height_std_m, 0.6 * o.prior_height_std_m);
   EXPECT_FALSE(r.final_estimate.ever_confident);
+}
+
+// The box noise learnt from a walker's fit is the tracker's. The per-sample path deviations
+// absorb part of the noise, so the raw residuals read it low (indoor, 3 px: 2.0-2.3 px learnt,
+// and the rest then counted as outliers); each residual is divided by sqrt(1 - h), h its
+// leverage in the fit.
+TEST(PersonHeightEstimator, LearntBoxNoiseIsTheTrackers) {
+  for (const double noise_px : {3.0, 6.0}) {
+    const testing::SimRun run = testing::RecordRun(
+        "indoor", {"duration_s=20", "sensor.noise_px=" + std::to_string(noise_px)}, 7);
+    PersonHeightEstimator::Options o = OptionsFor(run.scenario);
+    o.pixel_std_px = 1.0;  // a floor well below the noise: the fit alone must find it
+    o.box_latency_s = run.scenario.sensor.latency_s;
+    PersonHeightEstimator est(o);
+    std::vector<double> learnt_px;
+    int solves = 0;
+    for (const testing::SimStep& step : run.steps) {
+      const HeightEstimate& e = est.Update(step.observation);
+      if (e.solves == solves) continue;
+      solves = e.solves;
+      if (step.observation.t_s >= 10.0) learnt_px.push_back(e.pixel_std_px);
+    }
+    ASSERT_GT(learnt_px.size(), 10u);
+    std::sort(learnt_px.begin(), learnt_px.end());
+    const double median_px = learnt_px[learnt_px.size() / 2];
+    std::printf("tracker noise %.1f px: learnt %.2f px (median after 10 s), %.2f-%.2f\n",
+                noise_px, median_px, learnt_px.front(), learnt_px.back());
+    EXPECT_NEAR(median_px, noise_px, 0.1 * noise_px);
+  }
 }
 
 TEST(PersonHeightEstimator, BoxLatencyIsUndoneWithThePoseHistory) {

@@ -90,21 +90,27 @@ TEST(EstimationInTheLoop, TheServoLawTakesEveryConfidentEstimate) {
 // taller person farther away; the height estimator's prior on it
 // (controller.estimation.tilt_zero_std_rad) decides whether its std covers the error it causes.
 // Outdoor, 2.9 m away, 1.5 m person, a camera pitched 0.01 rad: a tolerance that covers the
-// error stays honest; half of it is confident at once and 4 % low, and its std covers the error
-// in 0.76 of the samples, short of the 0.9 target (0.42 before the tracker's 3 px became the
-// noise floor); 0.003 rad covers none.
+// error stays honest (with the box noise learnt at the tracker's 3 px its std stays at 0.045-0.055
+// m, above the 3 % confidence bar, so it keeps 1.8 m); half of it is confident at once and 4 %
+// low, and its std covers the error in 0.76 of the samples, short of the 0.9 target; 0.003 rad
+// covers none.
 TEST(EstimationInTheLoop, ATiltToleranceBelowTheRigsErrorIsOverconfident) {
-  auto covered = [](const std::string& tolerance_rad) {
+  auto run = [](const std::string& tolerance_rad) {
     const Scenario s = LoadScenario(
         "outdoor", {"duration_s=20", "person.height_m=1.5", "world.tilt_zero_error_rad=0.01",
                     "controller.estimation.height=true",
                     "controller.estimation.tilt_zero_std_rad=" + tolerance_rad});
     auto c = MakeController("servo", s);
-    return RunClosedLoop(s, *c, RunOptions{}).metrics.height_covered_fraction;
+    return RunClosedLoop(s, *c, RunOptions{}).metrics;
   };
-  EXPECT_GE(covered("0.01"), 0.9);
-  EXPECT_LT(covered("0.005"), 0.9);
-  EXPECT_LT(covered("0.003"), 0.5);
+  const Metrics wide = run("0.01");
+  if (std::isnan(wide.height_covered_fraction)) {  // never confident: the prior, untouched
+    EXPECT_DOUBLE_EQ(wide.person_height_applied_m, 1.8);
+  } else {
+    EXPECT_GE(wide.height_covered_fraction, 0.9);
+  }
+  EXPECT_LT(run("0.005").height_covered_fraction, 0.9);
+  EXPECT_LT(run("0.003").height_covered_fraction, 0.5);
 }
 
 // The tilt calibration procedure end to end, as calibrate_tilt runs it: the outdoor rig with its
@@ -149,7 +155,9 @@ TEST(EstimationInTheLoop, ACalibratedTiltZeroGivesTheOutdoorHeight) {
 // estimate within 1 % from 5 s: the box noise learnt from the residuals alone came out at 2.0-2.3
 // px for the tracker's 3 px (the walker's path deviations absorb part of it), and 12 % of the
 // boxes then counted as outliers, above max_outlier_fraction. With the tracker's noise as the
-// floor (the scenario loader's rule) it is confident and right at about 2 s.
+// floor (the scenario loader's rule) it is confident and right at 2.05 s; with the residuals
+// corrected for their leverage the learnt noise is the tracker's, and a 2 px floor gets there at
+// 2.55 s.
 TEST(EstimationInTheLoop, IndoorIsConfidentEarlyWithTheTrackersNoise) {
   auto run = [](const std::string& pixel_std_px) {
     std::vector<std::string> o = {"duration_s=12", "person.height_m=1.7",
@@ -161,11 +169,14 @@ TEST(EstimationInTheLoop, IndoorIsConfidentEarlyWithTheTrackersNoise) {
     options.seed = 2;  // follow_sim --seed 2
     return RunClosedLoop(s, *c, options).metrics;
   };
-  const Metrics tracker_noise = run("");
-  EXPECT_LE(tracker_noise.height_within_5pct_s, 5.0);
-  EXPECT_GE(tracker_noise.height_covered_fraction, 0.9);
-  const Metrics learnt_only = run("2");
-  EXPECT_FALSE(learnt_only.height_within_5pct_s <= 10.0) << learnt_only.height_within_5pct_s;
+  for (const char* floor_px : {"", "2"}) {
+    const Metrics m = run(floor_px);
+    std::printf("floor %s px: within 5 %% from %.2f s, covered %.3f\n",
+                *floor_px ? floor_px : "3 (tracker)", m.height_within_5pct_s,
+                m.height_covered_fraction);
+    EXPECT_LE(m.height_within_5pct_s, 5.0) << floor_px;
+    EXPECT_GE(m.height_covered_fraction, 0.9) << floor_px;
+  }
 }
 
 TEST(EstimationInTheLoop, DriftFeedForwardCutsTheServoLawsLag) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <Eigen/SparseCore>
 #include <ceres/ceres.h>
 
 #include "internal/checks.h"
@@ -137,6 +138,41 @@ double RobustWeight(RobustLoss loss, double scale, double s) {
   const double c2 = scale * scale;
   if (loss == RobustLoss::kCauchy) return 1.0 / (1.0 + s / c2);
   return s <= c2 ? 1.0 : scale / std::sqrt(s);
+}
+
+// The leverage h of each box residual row at the solution: the share of the row's own noise
+// that the fit absorbs (a linearised least-squares residual has variance sigma^2 (1 - h)). With
+// the per-sample path deviations the fit spends a good part of each sample's three rows, so the
+// raw residuals read the noise low; dividing each by sqrt(1 - h) undoes that. Rows in the order
+// of `boxes`, three per block; empty when the Jacobian cannot be had.
+Eigen::VectorXd BoxRowLeverages(ceres::Problem& problem,
+                                const std::vector<ceres::ResidualBlockId>& boxes) {
+  ceres::Problem::EvaluateOptions evaluate;
+  std::vector<double*> blocks;
+  problem.GetParameterBlocks(&blocks);
+  for (double* b : blocks) {
+    if (!problem.IsParameterBlockConstant(b)) evaluate.parameter_blocks.push_back(b);
+  }
+  std::vector<ceres::ResidualBlockId> all;
+  problem.GetResidualBlocks(&all);
+  evaluate.residual_blocks = boxes;
+  for (ceres::ResidualBlockId id : all) {
+    if (std::find(boxes.begin(), boxes.end(), id) == boxes.end()) {
+      evaluate.residual_blocks.push_back(id);
+    }
+  }
+  ceres::CRSMatrix crs;
+  if (!problem.Evaluate(evaluate, nullptr, nullptr, nullptr, &crs)) return {};
+  const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor, int>> j(
+      crs.num_rows, crs.num_cols, static_cast<Eigen::Index>(crs.values.size()), crs.rows.data(),
+      crs.cols.data(), crs.values.data());
+  Eigen::MatrixXd information = Eigen::MatrixXd(j.transpose() * j);
+  const auto box_rows = static_cast<Eigen::Index>(3 * boxes.size());
+  Eigen::MatrixXd solved = Eigen::MatrixXd(j.topRows(box_rows)).transpose();
+  const Eigen::LLT<Eigen::MatrixXd> llt(information);
+  if (llt.info() != Eigen::Success) return {};
+  llt.matrixL().solveInPlace(solved);
+  return solved.colwise().squaredNorm().transpose();
 }
 
 ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
@@ -554,14 +590,20 @@ bool PersonHeightEstimator::SolveFrom(Solution* x, Spread* spread, int* outliers
   *outliers = 0;
   std::vector<double> abs_residuals;
   abs_residuals.reserve(3 * boxes.size());
-  for (ceres::ResidualBlockId id : boxes) {
+  const Eigen::VectorXd leverage = BoxRowLeverages(problem, boxes);
+  for (std::size_t b = 0; b < boxes.size(); ++b) {
     double r[3];
-    if (!problem.EvaluateResidualBlock(id, false, nullptr, r, nullptr)) continue;
+    if (!problem.EvaluateResidualBlock(boxes[b], false, nullptr, r, nullptr)) continue;
     const double s = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
     if (RobustWeight(options_.loss, options_.loss_scale, s) < 0.5) ++*outliers;
-    for (double ri : r) abs_residuals.push_back(std::abs(ri));
+    for (int i = 0; i < 3; ++i) {
+      const auto row = static_cast<Eigen::Index>(3 * b + i);
+      const double h = row < leverage.size() ? std::clamp(leverage(row), 0.0, 0.9) : 0.0;
+      abs_residuals.push_back(std::abs(r[i]) / std::sqrt(1.0 - h));
+    }
   }
-  // Robust scale of the whitened residuals (1.4826 MAD: 1 for Gaussian noise as assumed).
+  // Robust scale of the leverage-corrected whitened residuals (1.4826 MAD: 1 for Gaussian noise
+  // as assumed).
   *residual_scale = std::numeric_limits<double>::quiet_NaN();
   if (abs_residuals.size() >= 3 * static_cast<std::size_t>(options_.min_samples)) {
     auto mid = abs_residuals.begin() + static_cast<std::ptrdiff_t>(abs_residuals.size() / 2);
