@@ -156,6 +156,10 @@ void ConfigSection::Fail(const std::string& key, const std::string& why) const {
   throw ConfigError(Where(key) + ": " + why);
 }
 
+bool ConfigSection::Overridden(const std::string& key) const {
+  return source_->overridden.count(Dotted(key)) != 0;
+}
+
 bool ConfigSection::Has(const std::string& key) const {
   return node_.IsMap() && node_[key].IsDefined() && !node_[key].IsNull();
 }

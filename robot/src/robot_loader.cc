@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <system_error>
+#include <utility>
 
 #include "pantilt/models/data_paths.h"
 #include "pantilt/robot/checked_reader.h"
@@ -22,6 +23,15 @@ void ReadCamera(ConfigSection s, RobotConfig* config, Reader& r) {
   r.Integer(s, "height_px", PANTILT_FIELD(camera.height_px));
   r.Number(s, "fx_px", PANTILT_FIELD(camera.fx_px));
   // Square pixels and a centred principal point, unless the same file says otherwise.
+  // An override of fx or the image size on a file that gives fy or the principal point would
+  // leave those as the file has them, a non-square camera or an off-centre point: refused.
+  for (const auto& [set_key, kept_key] : {std::pair{"fx_px", "fy_px"}, std::pair{"width_px", "cx_px"},
+                                          std::pair{"height_px", "cy_px"}}) {
+    if (s.Overridden(set_key) && s.Has(kept_key) && !s.Overridden(kept_key)) {
+      s.Fail(set_key, std::string("overridden, but the file gives ") + kept_key +
+                          ", which would stay as it is: override camera." + kept_key + " too");
+    }
+  }
   if (s.Has("fx_px") && !s.Has("fy_px")) cam.fy_px = cam.fx_px;
   if (s.Has("width_px") && !s.Has("cx_px")) cam.cx_px = 0.5 * cam.width_px;
   if (s.Has("height_px") && !s.Has("cy_px")) cam.cy_px = 0.5 * cam.height_px;

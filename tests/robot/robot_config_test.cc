@@ -166,6 +166,21 @@ TEST(RobotLoader, EachRuleIsReportedAtItsKey) {
   EXPECT_EQ(ErrorOf("rates: {control_hz: 20}\nmpc: {deadline_s: 0.04}\n"), "");
 }
 
+// A robot file lists its whole camera; overriding fx alone (or the image size alone) would keep
+// the file's fy (or principal point): a non-square camera nobody asked for.
+TEST(RobotLoader, AnOverriddenFocalLengthOrSizeNeedsItsPartner) {
+  EXPECT_THAT(ErrorOf("camera: {fx_px: 200, fy_px: 200}\n", {"camera.fx_px=1000"}),
+              HasSubstr("key 'camera.fx_px': overridden, but the file gives fy_px"));
+  EXPECT_THAT(ErrorOf("camera: {width_px: 640, cx_px: 320}\n", {"camera.width_px=1920"}),
+              HasSubstr("override camera.cx_px too"));
+  EXPECT_EQ(ErrorOf("camera: {fx_px: 200, fy_px: 200}\n", {"camera.fx_px=1000", "camera.fy_px=1000"}),
+            "");
+  EXPECT_EQ(ErrorOf("camera: {fx_px: 200}\n", {"camera.fx_px=1000"}), "");  // fy follows fx
+  EXPECT_THROW(LoadRobotConfig("default", {"camera.fx_px=1000"}), ConfigError);
+  EXPECT_EQ(LoadRobotConfig("default", {"camera.fx_px=1000", "camera.fy_px=1000"}).camera.fy_px,
+            1000.0);
+}
+
 // The mount's offsets: read once, checked once, and they reach every model that places the camera.
 TEST(RobotConfig, MountOffsetsReachTheControllersAndTheHeightEstimator) {
   ConfigSection root = ConfigSection::LoadString(

@@ -43,6 +43,8 @@ class ConfigSection final {
                                   const OverrideOrigins& origins = {});
 
   bool Has(const std::string& key) const;
+  // Whether an override (`--set`, a variant's `set:`) gave this key its value.
+  bool Overridden(const std::string& key) const;
   double Number(const std::string& key, double default_value);
   int Integer(const std::string& key, int default_value);
   bool Flag(const std::string& key, bool default_value);
