@@ -172,7 +172,11 @@ expect eval-bad-gt 1 "cannot open box file .*no-gt.txt" "$tmp/ev" -- \
   --no-plots > /dev/null 2>&1 || { echo "FAIL: could not render a test video" >&2; failures=$((failures + 1)); }
 expect robot-input-aspect 1 "--input: 640x480 input, 1920x1080 .*another aspect ratio" "$o" -- \
   "$robot" --input "$tmp/cam.avi" --dry-run --set camera.width_px=1920 --set camera.height_px=1080 \
-  --set camera.fx_px=600 --out "$o"
+  --set camera.fx_px=600 --set camera.fy_px=600 --set camera.cx_px=960 --set camera.cy_px=540 \
+  --out "$o"
+# The robot file gives fy: an fx overridden alone would leave it, a non-square camera.
+expect robot-fx-alone 1 "key 'camera.fx_px': overridden, but the file gives fy_px" "$o" -- \
+  "$robot" --input "$tmp/cam.avi" --dry-run --set camera.fx_px=600 --out "$o"
 
 # --- A run that fails after it wrote some of its outputs leaves none of them ---
 # Each program is made to fail at its last step: one of its result files is a folder, so that
