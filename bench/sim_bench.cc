@@ -1,16 +1,20 @@
-// Simulator throughput, the reference law's cost per call, and the Ipopt MPC's solve CPU time per scenario.
+// Simulator throughput, the reference law's cost per call, the height estimator's cost per solve, and the
+// Ipopt MPC's solve CPU time per scenario.
 #include <time.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
 
+#include "pantilt/control/estimation/person_height_estimator.h"
 #include "pantilt/control/servo_law.h"
+#include "pantilt/robot/trace.h"
 #include "pantilt/sim/closed_loop.h"
 #include "pantilt/sim/controller_factory.h"
 #include "pantilt/sim/scenario_loader.h"
@@ -112,6 +116,27 @@ class CpuTimedController final : public control::Controller {
 // calls that solved, and the iteration and capped figures of the run.
 // `converging`: apps/examples/mpc-ipopt-converging.yaml's settings (priced speed increments,
 // s_V 30, the warm start re-simulated, latency compensation; the hessian argument is exact there).
+// The height estimator's cost per solve (the window's Ceres solve, its covariance and the
+// leverage-corrected noise), on the boxes and poses of one indoor run (3 px noise, a walker), fed
+// through the estimator as the loop feeds it. Items = solves.
+void BM_PersonHeightEstimatorIndoor(benchmark::State& state) {
+  const sim::Scenario s = sim::LoadScenario("indoor", {"duration_s=20", "person.height_m=1.7"});
+  auto servo = sim::MakeController("servo", s);
+  std::stringstream csv;
+  robot::WriteTraceCsv(sim::RunClosedLoop(s, *servo, sim::RunOptions{}).rows, csv);
+  const std::vector<control::Observation> observations =
+      robot::ReadTraceObservations(csv, "trace.csv");
+  int solves = 0;
+  for (auto _ : state) {
+    control::estimation::PersonHeightEstimator estimator(s.controller.height);
+    for (const control::Observation& o : observations) estimator.Update(o);
+    solves += estimator.estimate().solves;
+    benchmark::DoNotOptimize(estimator.estimate().height_m);
+  }
+  state.SetItemsProcessed(solves);
+}
+BENCHMARK(BM_PersonHeightEstimatorIndoor)->Unit(benchmark::kMillisecond);
+
 void BM_IpoptScenario(benchmark::State& state, const char* scenario, const char* hessian,
                       bool converging = false) {
   const int horizon = static_cast<int>(state.range(0));
