@@ -1,5 +1,5 @@
-// Simulator throughput, the reference law's cost per call, the height estimator's cost per solve, and the
-// Ipopt MPC's solve CPU time per scenario.
+// Simulator throughput, the reference law's cost per call, the height estimator's cost per
+// solve, and the Ipopt MPC's solve CPU time per scenario.
 #include <time.h>
 
 #include <algorithm>
