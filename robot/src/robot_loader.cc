@@ -25,8 +25,9 @@ void ReadCamera(ConfigSection s, RobotConfig* config, Reader& r) {
   // Square pixels and a centred principal point, unless the same file says otherwise.
   // An override of fx or the image size on a file that gives fy or the principal point would
   // leave those as the file has them, a non-square camera or an off-centre point: refused.
-  for (const auto& [set_key, kept_key] : {std::pair{"fx_px", "fy_px"}, std::pair{"width_px", "cx_px"},
-                                          std::pair{"height_px", "cy_px"}}) {
+  for (const auto& [set_key, kept_key] :
+       {std::pair{"fx_px", "fy_px"}, std::pair{"width_px", "cx_px"},
+        std::pair{"height_px", "cy_px"}}) {
     if (s.Overridden(set_key) && s.Has(kept_key) && !s.Overridden(kept_key)) {
       s.Fail(set_key, std::string("overridden, but the file gives ") + kept_key +
                           ", which would stay as it is: override camera." + kept_key + " too");

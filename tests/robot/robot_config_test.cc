@@ -173,7 +173,8 @@ TEST(RobotLoader, AnOverriddenFocalLengthOrSizeNeedsItsPartner) {
               HasSubstr("key 'camera.fx_px': overridden, but the file gives fy_px"));
   EXPECT_THAT(ErrorOf("camera: {width_px: 640, cx_px: 320}\n", {"camera.width_px=1920"}),
               HasSubstr("override camera.cx_px too"));
-  EXPECT_EQ(ErrorOf("camera: {fx_px: 200, fy_px: 200}\n", {"camera.fx_px=1000", "camera.fy_px=1000"}),
+  EXPECT_EQ(ErrorOf("camera: {fx_px: 200, fy_px: 200}\n",
+                    {"camera.fx_px=1000", "camera.fy_px=1000"}),
             "");
   EXPECT_EQ(ErrorOf("camera: {fx_px: 200}\n", {"camera.fx_px=1000"}), "");  // fy follows fx
   EXPECT_THROW(LoadRobotConfig("default", {"camera.fx_px=1000"}), ConfigError);
