@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <ceres/ceres.h>
 
@@ -166,11 +167,14 @@ Eigen::VectorXd BoxRowLeverages(ceres::Problem& problem,
   const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor, int>> j(
       crs.num_rows, crs.num_cols, static_cast<Eigen::Index>(crs.values.size()), crs.rows.data(),
       crs.cols.data(), crs.values.data());
-  Eigen::MatrixXd information = Eigen::MatrixXd(j.transpose() * j);
-  const auto box_rows = static_cast<Eigen::Index>(3 * boxes.size());
-  Eigen::MatrixXd solved = Eigen::MatrixXd(j.topRows(box_rows)).transpose();
-  const Eigen::LLT<Eigen::MatrixXd> llt(information);
+  // The information matrix is an arrowhead (the six global unknowns) around the path's band: a
+  // sparse Cholesky P A P^T = L L^T costs a tenth of a dense one, and h_i = |L^-1 P j_i|^2.
+  const Eigen::SparseMatrix<double> information = j.transpose() * j;
+  const Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> llt(information);
   if (llt.info() != Eigen::Success) return {};
+  const auto box_rows = static_cast<Eigen::Index>(3 * boxes.size());
+  Eigen::MatrixXd solved =
+      llt.permutationP() * Eigen::MatrixXd(j.topRows(box_rows)).transpose();
   llt.matrixL().solveInPlace(solved);
   return solved.colwise().squaredNorm().transpose();
 }
