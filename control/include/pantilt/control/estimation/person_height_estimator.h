@@ -96,8 +96,10 @@ class PersonHeightEstimator final {
     double min_height_m = 1.0;  // bounds of the search
     double max_height_m = 2.4;
     double pixel_std_px = 2.0;  // box feature noise (the least the estimator assumes)
-    // Learn the box noise from the fit's residuals (robust scale, never below pixel_std_px):
-    // a tracker noisier than assumed otherwise turns good boxes into outliers and shrinks the std.
+    // Learn the box noise from the fit's residuals (robust scale of each residual over
+    // sqrt(1 - its leverage), so the path deviations' share is given back; never below
+    // pixel_std_px): a tracker noisier than assumed otherwise turns good boxes into outliers and
+    // shrinks the std.
     bool adapt_pixel_std = true;
     double max_pixel_std_px = 12.0;
     RobustLoss loss = RobustLoss::kCauchy;
